@@ -1,0 +1,160 @@
+"""`flame-sim`: the headless front end (run, replay, bench).
+
+`run` needs no ROS graph. Recording sinks (MCAP, Rerun, PNG) live in `flame_sim.recording`
+and are imported only when asked for, so a plain run loads numpy and numba only.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import yaml
+
+from .config import DEFAULT_SCENE, SceneError, load_scene
+from .model import ParameterError
+
+
+def _config_overrides(path: str | None) -> dict:
+    """A YAML of parameter overrides: {name: value} or {parameters: {name: value}}."""
+    if not path:
+        return {}
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh) or {}
+    except OSError as exc:
+        raise SceneError(f"--config {path!r}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        raise SceneError(f"--config {path!r}: not valid YAML: {exc}") from None
+    if isinstance(data, dict) and "parameters" in data:
+        data = data["parameters"]
+    if not isinstance(data, dict):
+        raise SceneError(f"--config {path!r}: expected a mapping of parameter names to values")
+    return data
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="flame-sim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="simulate a scene headless and print its statistics")
+    run.add_argument("--scene", default=DEFAULT_SCENE,
+                     help="a shipped scene name (candle, burner, merge, passing_plate, wind) or "
+                          "a scene YAML path")
+    run.add_argument("--config", help="YAML of parameter overrides")
+    run.add_argument("--duration", type=float, help="simulated seconds (default: the scene's)")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--max-particles", type=int)
+    run.add_argument("--json", action="store_true",
+                     help="print the final statistics as one JSON object on the last line")
+    viewer = run.add_mutually_exclusive_group()
+    viewer.add_argument("--rerun", metavar="FILE.rrd", help="write a Rerun recording")
+    viewer.add_argument("--rerun-spawn", action="store_true", help="stream to a new viewer")
+    viewer.add_argument("--rerun-connect", metavar="URL", help="stream to a running viewer")
+    run.add_argument("--mcap", metavar="FILE.mcap", help="record the ROS 2 topics to MCAP")
+    run.add_argument("--render", metavar="FILE.png", help="render the last frame (paper 5.5)")
+    run.add_argument("--animation", metavar="FILE.gif",
+                     help="with --render: also write an animation of the run")
+    replay = sub.add_parser("replay", help="republish an MCAP recording or convert it to Rerun")
+    replay.add_argument("file")
+    replay.add_argument("--rate", type=float, default=1.0)
+    replay.add_argument("--loop", action="store_true")
+    rviewer = replay.add_mutually_exclusive_group()
+    rviewer.add_argument("--rerun", metavar="FILE.rrd")
+    rviewer.add_argument("--rerun-spawn", action="store_true")
+    rviewer.add_argument("--rerun-connect", metavar="URL")
+    bench = sub.add_parser("bench", help="speed, accuracy, stability and economy studies")
+    bench.add_argument("study", nargs="?", default="all")
+    bench.add_argument("--out", default="bench/results")
+    bench.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    return parser
+
+
+class Progress:
+    """A one-line progress bar on a terminal (stderr); silent otherwise."""
+
+    def __init__(self, total: float, enabled: bool):
+        self.total = total
+        self.enabled = enabled and sys.stderr.isatty()
+        self.last = 0.0
+
+    def update(self, stats: dict):
+        now = time.monotonic()
+        if not self.enabled or now - self.last < 0.2:
+            return
+        self.last = now
+        frac = min(1.0, stats["sim_time_s"] / self.total) if self.total else 1.0
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{bar:<30}] {stats['sim_time_s']:6.2f}/{self.total:.2f} s  "
+                         f"{stats['particles']:6d} particles  {stats['flame_particles']:5d} flame"
+                         f"  RTF {stats['real_time_factor']:5.2f}")
+        sys.stderr.flush()
+
+    def close(self):
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def run_scene(args) -> dict:
+    from .simulation import Simulation
+
+    scene = load_scene(args.scene, _config_overrides(args.config))
+    duration = scene.duration_s if args.duration is None else args.duration
+    if not duration >= 0:
+        raise SceneError(f"--duration: must be >= 0, got {duration}")
+    sim = Simulation(scene, seed=args.seed, max_particles=args.max_particles)
+    sinks = []
+    if args.rerun or args.rerun_spawn or args.rerun_connect or args.mcap or args.render:
+        from .recording import open_sinks
+        sinks = open_sinks(args, sim)
+    t0 = time.perf_counter()
+    sim.step()  # compiles (or loads the numba cache): start-up, not the simulation loop
+    first_step_s = time.perf_counter() - t0
+    sim.loop_wall_s = 0.0
+    frame = 1.0 / scene.frame_rate_hz
+    progress = Progress(duration, enabled=True)
+    record_s = 0.0
+    try:
+        for sink in sinks:
+            sink.on_frame(sim)
+        while sim.time < duration - 1e-12:
+            sim.advance(min(frame, duration - sim.time))
+            t_rec = time.perf_counter()
+            for sink in sinks:
+                sink.on_frame(sim)
+            record_s += time.perf_counter() - t_rec
+            progress.update(sim.statistics())
+    finally:
+        progress.close()
+        for sink in sinks:
+            sink.close()
+    stats = sim.statistics()
+    stats.update(scene=scene.name, first_step_s=first_step_s, recording_wall_s=record_s)
+    for sink in sinks:
+        stats.update(sink.summary())
+    return stats
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            stats = run_scene(args)
+            if args.json:
+                print(json.dumps(stats))
+            else:
+                for key, value in stats.items():
+                    print(f"{key:>20}: {value}")
+            return 0
+        if args.command == "replay":
+            from .replay import main as replay_main
+            return replay_main(args)
+        from .bench_cli import main as bench_main
+        return bench_main(args)
+    except (SceneError, ParameterError, ValueError) as exc:
+        print(f"flame-sim: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

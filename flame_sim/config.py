@@ -1,0 +1,232 @@
+"""Scenes: YAML loading and validation into plain dataclasses the engine consumes.
+
+A scene declares only what it needs (solids, wind, parameter overrides); everything else comes
+from ModelParameters' defaults. Every error names the offending key, e.g.
+``scene 'x.yaml': solids[0].size: expected 3 numbers``.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .model import FIELDS, ModelParameters, ParameterError, coerce
+from .solids import SHAPES
+
+SCENE_NAMES = ("candle", "burner", "merge", "passing_plate", "wind")
+DEFAULT_SCENE = "candle"
+_SIZE_LENGTH = {"box": 3, "plate": 3, "sphere": 1, "cylinder": 2}
+
+
+class SceneError(ValueError):
+    """A scene file was refused; the message names the key."""
+
+
+@dataclass(frozen=True)
+class Keyframes:
+    """Piecewise-linear vector of time: held before the first and after the last key."""
+    times: tuple = (0.0,)
+    values: tuple = ((0.0, 0.0, 0.0),)
+
+    def at(self, t: float) -> np.ndarray:
+        times = np.asarray(self.times)
+        values = np.asarray(self.values, dtype=float)
+        return np.array([np.interp(t, times, values[:, k]) for k in range(values.shape[1])])
+
+    @property
+    def is_constant(self) -> bool:
+        return len(self.times) == 1 or all(v == self.values[0] for v in self.values)
+
+
+@dataclass(frozen=True)
+class SolidSpec:
+    name: str
+    shape: str
+    size: tuple
+    temperature_k: float = 300.0
+    fuel: float = 0.0
+    position: tuple = (0.0, 0.0, 0.0)
+    orientation_xyzw: tuple = (0.0, 0.0, 0.0, 1.0)
+    kinematic: bool = False
+    hollow: bool = True
+    path: Keyframes | None = None
+
+
+@dataclass(frozen=True)
+class GasBlock:
+    """An initial block of gas particles (for studies without resampling)."""
+    center: tuple
+    size: tuple
+    temperature_k: float = 300.0
+    fuel: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scene:
+    name: str
+    description: str = ""
+    parameters: ModelParameters = field(default_factory=ModelParameters)
+    solids: tuple = ()
+    wind: Keyframes = field(default_factory=Keyframes)
+    duration_s: float = 3.0
+    frame_rate_hz: float = 30.0
+    gas_block: GasBlock | None = None
+
+    def with_parameters(self, **changes) -> "Scene":
+        return dataclasses.replace(self, parameters=self.parameters.replace(**changes))
+
+
+def _number(value, key, lo=-math.inf, hi=math.inf):
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SceneError(f"{key}: expected a finite number, got {value!r}")
+    if not lo <= value <= hi:
+        raise SceneError(f"{key}: {value!r} is outside [{lo}, {hi}]")
+    return float(value)
+
+
+def _vector(value, key, length, lo=-math.inf, hi=math.inf):
+    if not isinstance(value, (list, tuple)) or len(value) != length:
+        raise SceneError(f"{key}: expected {length} numbers, got {value!r}")
+    return tuple(_number(v, f"{key}[{i}]", lo, hi) for i, v in enumerate(value))
+
+
+def _check_keys(data, allowed, required, key):
+    if not isinstance(data, dict):
+        raise SceneError(f"{key or 'scene'}: expected a mapping, got {type(data).__name__}")
+    for k in data:
+        if k not in allowed:
+            raise SceneError(f"{key + '.' if key else ''}{k}: unknown key "
+                             f"(allowed: {', '.join(sorted(allowed))})")
+    for k in required:
+        if k not in data:
+            raise SceneError(f"{key + '.' if key else ''}{k}: missing")
+
+
+def _keyframes(data, key) -> Keyframes:
+    """[vx, vy, vz] (constant) or a list of [t, vx, vy, vz] with increasing t."""
+    if isinstance(data, (list, tuple)) and data and not isinstance(data[0], (list, tuple)):
+        return Keyframes((0.0,), (_vector(data, key, 3, -1e3, 1e3),))
+    if not isinstance(data, (list, tuple)) or not data:
+        raise SceneError(f"{key}: expected [x, y, z] or a list of [t, x, y, z]")
+    times, values = [], []
+    for i, row in enumerate(data):
+        row = _vector(row, f"{key}[{i}]", 4, -1e6, 1e6)
+        if times and row[0] <= times[-1]:
+            raise SceneError(f"{key}[{i}]: times must increase")
+        times.append(row[0])
+        values.append(row[1:])
+    return Keyframes(tuple(times), tuple(values))
+
+
+def _solid(data, key) -> SolidSpec:
+    allowed = {f.name for f in dataclasses.fields(SolidSpec)}
+    _check_keys(data, allowed, ("name", "shape", "size"), key)
+    name = data["name"]
+    if not isinstance(name, str) or not name.replace("_", "").isalnum() or not name[0].isalpha():
+        raise SceneError(f"{key}.name: must be a ROS name (letters, digits, _), got {name!r}")
+    shape = data["shape"]
+    if shape not in SHAPES:
+        raise SceneError(f"{key}.shape: must be one of {list(SHAPES)}, got {shape!r}")
+    size = _vector(data["size"], f"{key}.size", _SIZE_LENGTH[shape], 1e-5, 100.0)
+    orientation = _vector(data.get("orientation_xyzw", (0, 0, 0, 1)),
+                          f"{key}.orientation_xyzw", 4, -1.0, 1.0)
+    if math.sqrt(sum(c * c for c in orientation)) < 1e-6:
+        raise SceneError(f"{key}.orientation_xyzw: quaternion must be non-zero")
+    for flag in ("kinematic", "hollow"):
+        if flag in data and not isinstance(data[flag], bool):
+            raise SceneError(f"{key}.{flag}: expected true/false, got {data[flag]!r}")
+    path = _keyframes(data["path"], f"{key}.path") if "path" in data else None
+    return SolidSpec(
+        name=name, shape=shape, size=size,
+        temperature_k=_number(data.get("temperature_k", 300.0), f"{key}.temperature_k", 1.0, 1e5),
+        fuel=_number(data.get("fuel", 0.0), f"{key}.fuel", 0.0, 1e3),
+        position=_vector(data.get("position", (0, 0, 0)), f"{key}.position", 3, -1e4, 1e4),
+        orientation_xyzw=orientation,
+        kinematic=bool(data.get("kinematic", path is not None)),
+        hollow=bool(data.get("hollow", True)),
+        path=path)
+
+
+def parse_scene(data, source: str = "scene", overrides: dict | None = None) -> Scene:
+    """Validate a scene mapping (from YAML) and build a Scene; raise SceneError naming the key."""
+    try:
+        return _parse_scene(data, overrides or {})
+    except (SceneError, ParameterError) as exc:
+        raise SceneError(f"scene {source!r}: {exc}") from None
+
+
+def _parse_scene(data, overrides) -> Scene:
+    allowed = {"name", "description", "parameters", "solids", "wind", "duration_s",
+               "frame_rate_hz", "gas_block"}
+    _check_keys(data, allowed, ("name",), "")
+    params = dict(data.get("parameters") or {})
+    if not isinstance(params, dict):
+        raise SceneError("parameters: expected a mapping")
+    params.update(overrides)
+    values = {}
+    for k, v in params.items():
+        if k not in FIELDS:
+            raise SceneError(f"parameters.{k}: unknown parameter")
+        try:
+            values[k] = coerce(k, v)
+        except ParameterError as exc:
+            raise SceneError(f"parameters.{exc}") from None
+    try:
+        parameters = ModelParameters(**values)
+    except ParameterError as exc:
+        raise SceneError(f"parameters.{exc}") from None
+    solids_data = data.get("solids") or []
+    if not isinstance(solids_data, list):
+        raise SceneError("solids: expected a list")
+    solids = tuple(_solid(s, f"solids[{i}]") for i, s in enumerate(solids_data))
+    names = [s.name for s in solids]
+    if len(set(names)) != len(names):
+        raise SceneError(f"solids: names must be unique, got {names}")
+    gas = None
+    if data.get("gas_block") is not None:
+        g = data["gas_block"]
+        _check_keys(g, {"center", "size", "temperature_k", "fuel"}, ("center", "size"),
+                    "gas_block")
+        gas = GasBlock(_vector(g["center"], "gas_block.center", 3),
+                       _vector(g["size"], "gas_block.size", 3, 1e-5, 100.0),
+                       _number(g.get("temperature_k", 300.0), "gas_block.temperature_k", 1, 1e5),
+                       _number(g.get("fuel", 0.0), "gas_block.fuel", 0.0, 1e3))
+    if not isinstance(data["name"], str):
+        raise SceneError("name: expected a string")
+    return Scene(
+        name=data["name"], description=str(data.get("description", "")),
+        parameters=parameters, solids=solids,
+        wind=_keyframes(data.get("wind", [0.0, 0.0, 0.0]), "wind"),
+        duration_s=_number(data.get("duration_s", 3.0), "duration_s", 0.0, 1e6),
+        frame_rate_hz=_number(data.get("frame_rate_hz", 30.0), "frame_rate_hz", 0.1, 1e4),
+        gas_block=gas)
+
+
+def scene_path(name: str) -> Path:
+    """The shipped YAML of a scene name."""
+    if name not in SCENE_NAMES:
+        raise SceneError(f"scene: unknown scene {name!r} (known: {', '.join(SCENE_NAMES)})")
+    return Path(str(resources.files("flame_sim") / "scenes" / f"{name}.yaml"))
+
+
+def load_scene(name_or_path: str = DEFAULT_SCENE, overrides: dict | None = None) -> Scene:
+    """A shipped scene by name, or a YAML file by path; overrides are parameter values."""
+    path = Path(name_or_path)
+    if name_or_path in SCENE_NAMES:
+        path = scene_path(name_or_path)
+    elif not path.suffix:
+        scene_path(name_or_path)  # raises the unknown-scene error
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SceneError(f"scene {str(path)!r}: cannot read: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SceneError(f"scene {str(path)!r}: not valid YAML: {exc}") from None
+    return parse_scene(data, str(path), overrides)

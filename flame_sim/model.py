@@ -1,0 +1,145 @@
+"""The one source of truth for the model's parameters: names, SI units, defaults and ranges.
+
+The CLI and scene YAML fill `ModelParameters`; the ROS node declares its parameters from it.
+Each field carries metadata (unit, description, allowed range) so every front end validates
+the same way, and a bad value is refused with a reason before anything changes.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+
+class ParameterError(ValueError):
+    """A parameter value was refused; the message names the key and the reason."""
+
+
+def _p(default, unit, description, lo=None, hi=None, choices=None, runtime=True):
+    return field(default=default, metadata={
+        "unit": unit, "description": description, "min": lo, "max": hi,
+        "choices": choices, "runtime": runtime})
+
+
+LAPLACIANS = ("mueller", "brookshaw")
+PRECISIONS = ("float64", "float32")
+
+
+@dataclass(frozen=True)
+class ModelParameters:
+    """Every coefficient of MODEL.md, in SI. Defaults are the candle calibration (README)."""
+
+    # --- resolution (fixed for a run: changing it needs a reset) ---
+    particle_spacing_m: float = _p(0.003, "m", "initial particle spacing d (one particle diameter)",
+                                   1e-4, 1.0, runtime=False)
+    smoothing_ratio: float = _p(2.0, "1", "support radius h over spacing d", 1.2, 4.0,
+                                runtime=False)
+    rest_density_kg_m3: float = _p(1.18, "kg/m^3", "SPH rest density rho_0 (ambient air)",
+                                   1e-3, 1e4, runtime=False)
+    precision: str = _p("float64", "", "floating point type of the particle state",
+                        choices=PRECISIONS, runtime=False)
+    # --- base SPH (MODEL.md 1) ---
+    sound_speed_m_s: float = _p(4.0, "m/s", "numerical sound speed c; stiffness k = c^2",
+                                0.05, 1000.0)
+    kinematic_viscosity_m2_s: float = _p(5e-4, "m^2/s", "viscosity nu = mu / rho_0", 0.0, 10.0)
+    clamp_negative_pressure: bool = _p(True, "", "p = max(0, k (rho - rho_0)) against tensile "
+                                       "clumping at the cloud's free surface")
+    # --- flame extension (MODEL.md 2, paper 4.3-4.7) ---
+    ambient_temperature_k: float = _p(300.0, "K", "T_amb of buoyancy and of new particles",
+                                      1.0, 2000.0)
+    ignition_temperature_k: float = _p(600.0, "K", "flame particle test: T > T_ignite",
+                                       1.0, 1e5)
+    min_flame_fuel: float = _p(0.05, "1", "flame particle test: F > F_min", 0.0, 1e3)
+    buoyancy_k_buo: float = _p(0.005, "m/s^2/K", "k_buo: buoyant acceleration per kelvin "
+                               "above T_amb (paper 4.4, read as an acceleration)", 0.0, 10.0)
+    heat_diffusivity_k_h: float = _p(3.0e-4, "m^2/s", "k_h of heat diffusion (paper 4.5)",
+                                     0.0, 10.0)
+    fuel_diffusivity_k_f: float = _p(8.0e-7, "m^2/s/K", "k_f of fuel diffusion, times the pair "
+                                     "temperature (paper 4.6)", 0.0, 1.0)
+    reaction_rate_k_rs: float = _p(0.025, "1/(K s)", "k_rs: S = k_rs T F (paper 4.7)", 0.0, 100.0)
+    fuel_consumption_k_cf: float = _p(1.0, "1", "k_cf: dF/dt = -k_cf S", 0.0, 1e3)
+    heat_production_k_pt: float = _p(3000.0, "K", "k_pt: dT/dt = k_pt S", 0.0, 1e6)
+    laplacian: str = _p("mueller", "", "Laplacian of the diffusions: 'mueller' (the paper's "
+                        "viscosity-kernel Laplacian) or 'brookshaw' (Brookshaw 1985)",
+                        choices=LAPLACIANS)
+    gas_heat_capacity_j_kg_k: float = _p(1200.0, "J/(kg K)", "c_p of the flame gas, for the heat "
+                                         "release rate Q only", 1.0, 1e5)
+    # --- resampling (paper 5.2) ---
+    resampling_enabled: bool = _p(True, "", "add and delete particles around the flame (paper "
+                                  "5.2); off keeps a fixed set of particles, for studies")
+    resample_interval_steps: int = _p(5, "steps", "resample every N steps", 1, 1000)
+    min_neighbors: int = _p(20, "1", "N_min: flame particles with fewer neighbours get a new "
+                            "particle along their outward normal", 1, 200)
+    max_particles: int = _p(20000, "1", "particle budget; additions never exceed it", 16,
+                            50_000_000)
+    # --- wind (ambient air the gas relaxes toward) ---
+    wind_relaxation_time_s: float = _p(0.25, "s", "tau: dv/dt = (v_wind - v) / tau (drag of the "
+                                       "unsimulated ambient air; 0 disables)", 0.0, 1e4)
+    # --- time stepping ---
+    cfl_number: float = _p(0.4, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 1.0)
+    dt_safety: float = _p(1.0, "1", "multiplies every stability limit of the adaptive dt",
+                          0.01, 10.0)
+    max_dt_s: float = _p(0.004, "s", "upper bound of the adaptive dt", 1e-7, 1.0)
+    fixed_dt_s: float = _p(0.0, "s", "fixed dt for studies; 0 = adaptive", 0.0, 1.0)
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            check_value(f.name, getattr(self, f.name))
+        if self.fuel_consumption_k_cf <= 0 and self.reaction_rate_k_rs > 0:
+            raise ParameterError("fuel_consumption_k_cf: must be > 0 while the reaction is on")
+
+    @property
+    def support_radius_m(self) -> float:
+        return self.particle_spacing_m * self.smoothing_ratio
+
+    def replace(self, **changes) -> "ModelParameters":
+        """A validated copy; an unknown key or bad value raises ParameterError naming it."""
+        for key in changes:
+            if key not in FIELDS:
+                raise ParameterError(f"{key}: unknown parameter")
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+FIELDS = {f.name: f for f in dataclasses.fields(ModelParameters)}
+
+
+def check_value(name: str, value):
+    """Validate one parameter against its declared type and range; raise ParameterError."""
+    if name not in FIELDS:
+        raise ParameterError(f"{name}: unknown parameter")
+    f = FIELDS[name]
+    meta = f.metadata
+    kind = type(f.default)
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{name}: expected true/false, got {value!r}")
+        return
+    if kind is str:
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise ParameterError(f"{name}: must be one of {list(meta['choices'])}, got {value!r}")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{name}: expected a number, got {value!r}")
+    if kind is int and int(value) != value:
+        raise ParameterError(f"{name}: expected an integer, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name}: must be finite, got {value!r}")
+    lo, hi = meta["min"], meta["max"]
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise ParameterError(f"{name}: {value!r} is outside [{lo}, {hi}] {meta['unit']}")
+
+
+def coerce(name: str, value):
+    """Turn a YAML/CLI value into the field's type (int 5 for a float field is fine)."""
+    if name not in FIELDS:
+        raise ParameterError(f"{name}: unknown parameter")
+    kind = type(FIELDS[name].default)
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        value = float(value)
+    if kind is int and isinstance(value, float) and value.is_integer():
+        value = int(value)
+    check_value(name, value)
+    return value

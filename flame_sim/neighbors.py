@@ -1,0 +1,121 @@
+"""Neighbour search over unbounded space (paper 5.1; Green 2008, "Particle-based fluid simulation").
+
+Cells of size h are virtual: integer cell coordinates are hashed into a table of 2^k buckets, so
+no domain is declared and a flame may drift anywhere. Particles are counting-sorted by bucket
+(`sort_by_cell`), every per-particle field is then permuted together by the caller, and a
+fixed-width neighbour list is filled (`fill_neighbor_lists`). Different cells that share a
+bucket are told apart by the stored cell coordinates, so no pair is visited twice.
+"""
+import numpy as np
+from numba import njit, prange
+
+# Bounds of the cell coordinates so that a hash never overflows; 2^40 cells of h.
+_CELL_LIMIT = 1 << 40
+
+
+def table_size_for(n: int) -> int:
+    """Power-of-two bucket count, at least twice the particle count."""
+    size = 64
+    while size < 2 * n:
+        size *= 2
+    return size
+
+
+@njit(inline="always", cache=True)
+def cell_hash(ix, iy, iz, mask):
+    return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
+
+
+@njit(cache=True)
+def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell, fill):
+    """Counting sort of particles 0..n-1 by hashed cell (Green 2008).
+
+    Writes per particle its integer cell (in the new order, into `cell`), the bucket offsets
+    `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the hash mask M-1
+    (M, a power of two of at least 2n, follows the particle count, not the capacity). tmp_cell (n,3) and fill (M)
+    are scratch buffers, passed in so that a step allocates nothing.
+    """
+    m = 64
+    while m < 2 * n:
+        m *= 2
+    mask = m - 1
+    for b in range(m + 1):
+        bucket_start[b] = 0
+    for i in range(n):
+        for k in range(3):
+            c = np.floor(x[i, k] * inv_cell)
+            # clamp keeps the integer conversion defined for absurd coordinates
+            if c > _CELL_LIMIT:
+                c = _CELL_LIMIT
+            elif c < -_CELL_LIMIT:
+                c = -_CELL_LIMIT
+            tmp_cell[i, k] = np.int64(c)
+        b = cell_hash(tmp_cell[i, 0], tmp_cell[i, 1], tmp_cell[i, 2], mask)
+        bucket_of[i] = b
+        bucket_start[b + 1] += 1
+    for b in range(m):
+        bucket_start[b + 1] += bucket_start[b]
+    for b in range(m):
+        fill[b] = bucket_start[b]
+    for i in range(n):
+        b = bucket_of[i]
+        k = fill[b]
+        fill[b] = k + 1
+        order[k] = i
+    for k in range(n):
+        i = order[k]
+        cell[k, 0] = tmp_cell[i, 0]
+        cell[k, 1] = tmp_cell[i, 1]
+        cell[k, 2] = tmp_cell[i, 2]
+    return mask
+
+
+@njit(cache=True)
+def permute_rows(a, order, n, scratch):
+    """a[k] = a[order[k]] for k < n, for a 1-D or 2-D per-particle array (scratch: same shape)."""
+    for k in range(n):
+        scratch[k] = a[order[k]]
+    a[:n] = scratch[:n]
+
+
+@njit(parallel=True, cache=True)
+def fill_neighbor_lists(x, n, h, cell, bucket_start, mask, nbr, nbr_count):
+    """For each particle the indices j (j = i included) with |x_i - x_j| < h.
+
+    nbr is (capacity, K); a particle with more than K neighbours keeps the first K and
+    nbr_count holds its true count, so the caller can widen K and run again.
+    """
+    h2 = h * h
+    width = nbr.shape[1]
+    for i in prange(n):
+        cx = cell[i, 0]
+        cy = cell[i, 1]
+        cz = cell[i, 2]
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        count = 0
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    ox = cx + dx
+                    oy = cy + dy
+                    oz = cz + dz
+                    b = cell_hash(ox, oy, oz, mask)
+                    for j in range(bucket_start[b], bucket_start[b + 1]):
+                        if cell[j, 0] != ox or cell[j, 1] != oy or cell[j, 2] != oz:
+                            continue
+                        r0 = xi0 - x[j, 0]
+                        r1 = xi1 - x[j, 1]
+                        r2 = xi2 - x[j, 2]
+                        if r0 * r0 + r1 * r1 + r2 * r2 < h2:
+                            if count < width:
+                                nbr[i, count] = j
+                            count += 1
+        nbr_count[i] = count
+
+
+def brute_force_neighbors(x: np.ndarray, h: float):
+    """O(N^2) reference: list of sorted neighbour index arrays (self included). Test oracle."""
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(-1)
+    return [np.flatnonzero(row < h * h) for row in d2]

@@ -1,0 +1,189 @@
+"""Resampling (paper 5.2): particles only where the flame is.
+
+`collect` runs at the end of a resampling step and only records: deletion marks (5.2.2) and
+proposed additions (5.2.1). `apply` runs at the start of the next step, so no step changes its
+own particle set (the paper keeps pointers and applies them "at the head of the next step").
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .combustion import is_flame
+from .neighbors import cell_hash, sort_by_cell
+
+# A proposal closer than this fraction of the spacing to a particle or an earlier proposal is
+# a near-duplicate and is dropped.
+DEDUPE_FRACTION = 0.6
+_FALLBACK_DIRS = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
+                           [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+@njit(cache=True)
+def mark_deletions(f, n):
+    """5.2.2: a gas particle with no flame particle among its neighbours (counted in the density
+    pass, self included) is deleted. Solids never are."""
+    marked = 0
+    for i in range(n):
+        if f.solid[i] < 0 and f.flame_nbr[i] == 0:
+            f.delete[i] = 1
+            marked += 1
+        else:
+            f.delete[i] = 0
+    return marked
+
+
+@njit(cache=True)
+def propose_additions(f, n, nbr, nbr_count, spacing, min_neighbors, t_ignite, f_min, step,
+                      pending):
+    """5.2.1: around each flame particle (solids included) with fewer than N_min neighbours, one
+    new particle one diameter out along the outward normal: x_i - d n_i/|n_i|, with v_i.
+    Proposals near an existing neighbour of i or an earlier proposal are dropped. A flame
+    particle with no neighbour has no normal: it gets a fixed direction, cycling per step."""
+    dedupe = DEDUPE_FRACTION * spacing
+    dedupe2 = dedupe * dedupe
+    width = nbr.shape[1]
+    cap = pending.x.shape[0]
+    count = 0
+    for i in range(n):
+        if count >= cap:
+            break
+        if nbr_count[i] >= min_neighbors or not is_flame(f.T[i], f.F[i], t_ignite, f_min):
+            continue
+        n0 = f.normal[i, 0]
+        n1 = f.normal[i, 1]
+        n2 = f.normal[i, 2]
+        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        if norm > 1e-12 and math.isfinite(norm):
+            d0 = -n0 / norm
+            d1 = -n1 / norm
+            d2 = -n2 / norm
+        else:
+            k = (i + step) % 6
+            d0 = _FALLBACK_DIRS[k, 0]
+            d1 = _FALLBACK_DIRS[k, 1]
+            d2 = _FALLBACK_DIRS[k, 2]
+        c0 = f.x[i, 0] + spacing * d0
+        c1 = f.x[i, 1] + spacing * d1
+        c2 = f.x[i, 2] + spacing * d2
+        ok = True
+        for kk in range(min(nbr_count[i], width)):
+            j = nbr[i, kk]
+            e0 = f.x[j, 0] - c0
+            e1 = f.x[j, 1] - c1
+            e2 = f.x[j, 2] - c2
+            if e0 * e0 + e1 * e1 + e2 * e2 < dedupe2:
+                ok = False
+                break
+        if ok:
+            pending.x[count, 0] = c0
+            pending.x[count, 1] = c1
+            pending.x[count, 2] = c2
+            pending.v[count, 0] = f.v[i, 0]
+            pending.v[count, 1] = f.v[i, 1]
+            pending.v[count, 2] = f.v[i, 2]
+            count += 1
+    _drop_mutual_duplicates(pending, count, dedupe)
+    return count
+
+
+@njit(cache=True)
+def _drop_mutual_duplicates(pending, count, dedupe):
+    """Greedy in proposal order: keep a proposal unless an earlier kept one is within dedupe.
+    Uses the same hashed grid as the neighbour search, with cells of size dedupe."""
+    if count == 0:
+        return
+    inv = 1.0 / dedupe
+    mask = sort_by_cell(pending.x, count, inv, pending.cell, pending.bucket_start,
+                        pending.order, pending.bucket_of, pending.scratch_cell, pending.fill)
+    dedupe2 = dedupe * dedupe
+    for c in range(count):
+        pending.accepted[c] = 1
+    for c in range(count):
+        cx = np.int64(np.floor(pending.x[c, 0] * inv))
+        cy = np.int64(np.floor(pending.x[c, 1] * inv))
+        cz = np.int64(np.floor(pending.x[c, 2] * inv))
+        keep = True
+        for dz in range(-1, 2):
+            for dy in range(-1, 2):
+                for dx in range(-1, 2):
+                    b = cell_hash(cx + dx, cy + dy, cz + dz, mask)
+                    for kk in range(pending.bucket_start[b], pending.bucket_start[b + 1]):
+                        k = pending.order[kk]
+                        if k >= c or pending.accepted[k] == 0:
+                            continue
+                        e0 = pending.x[k, 0] - pending.x[c, 0]
+                        e1 = pending.x[k, 1] - pending.x[c, 1]
+                        e2 = pending.x[k, 2] - pending.x[c, 2]
+                        if e0 * e0 + e1 * e1 + e2 * e2 < dedupe2:
+                            keep = False
+        if not keep:
+            pending.accepted[c] = 0
+
+
+@njit(cache=True)
+def _copy_particle(f, src, dst):
+    for k in range(3):
+        f.x[dst, k] = f.x[src, k]
+        f.v[dst, k] = f.v[src, k]
+        f.acc[dst, k] = f.acc[src, k]
+        f.normal[dst, k] = f.normal[src, k]
+    f.rho[dst] = f.rho[src]
+    f.p[dst] = f.p[src]
+    f.T[dst] = f.T[src]
+    f.F[dst] = f.F[src]
+    f.dTdt[dst] = f.dTdt[src]
+    f.dFdt[dst] = f.dFdt[src]
+    f.solid[dst] = f.solid[src]
+    f.flame_nbr[dst] = f.flame_nbr[src]
+    f.delete[dst] = 0
+
+
+@njit(cache=True)
+def count_after_apply(f, n, pending, proposals):
+    survivors = 0
+    for i in range(n):
+        if f.delete[i] == 0:
+            survivors += 1
+    added = 0
+    for c in range(proposals):
+        added += pending.accepted[c]
+    return survivors, added
+
+
+@njit(cache=True)
+def apply(f, n, pending, proposals, limit, t_amb, rho0):
+    """Remove the marked particles (stable order) and append the accepted proposals while the
+    count stays within `limit` (the particle budget). New particles: F = 0, T = T_amb (paper
+    5.2.1). Returns (new n, particles added, proposals refused by the budget)."""
+    w = 0
+    for i in range(n):
+        if f.delete[i] == 0:
+            if w != i:
+                _copy_particle(f, i, w)
+            w += 1
+    added = 0
+    refused = 0
+    for c in range(proposals):
+        if pending.accepted[c] == 0:
+            continue
+        if w >= limit:
+            refused += 1
+            continue
+        for k in range(3):
+            f.x[w, k] = pending.x[c, k]
+            f.v[w, k] = pending.v[c, k]
+            f.acc[w, k] = 0.0
+            f.normal[w, k] = 0.0
+        f.rho[w] = rho0
+        f.p[w] = 0.0
+        f.T[w] = t_amb
+        f.F[w] = 0.0
+        f.dTdt[w] = 0.0
+        f.dFdt[w] = 0.0
+        f.solid[w] = -1
+        f.flame_nbr[w] = 0
+        f.delete[w] = 0
+        w += 1
+        added += 1
+    return w, added, refused

@@ -1,0 +1,18 @@
+name: candle
+description: >
+  A single candle in still air (paper fig. 6): a hot, fuelled wick on a cold wax body.
+  The flame forms by itself and settles into a steady state a few centimetres tall.
+duration_s: 3.0
+solids:
+  - name: wick
+    shape: cylinder
+    size: [0.003, 0.006]       # radius, height [m]
+    position: [0.0, 0.0, 0.003]
+    temperature_k: 1500.0      # the wick's pyrolysis zone
+    fuel: 1.0
+  - name: wax
+    shape: cylinder
+    size: [0.010, 0.006]
+    position: [0.0, 0.0, -0.0045]
+    temperature_k: 330.0
+    fuel: 0.0
