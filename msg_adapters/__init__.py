@@ -1,0 +1,53 @@
+"""msg_adapters: pure functions between flame_sim's engine arrays and ROS 2 messages.
+
+No node, no rclpy.init: only the message packages are imported, so recordings (MCAP) and tests
+use the same conversions as the live node. Stable API:
+
+Point clouds (sensor_msgs/PointCloud2; fields x, y, z, temperature [K], fuel, rgb, float32,
+little-endian, dense, point_step 24; rgb = uint32 0x00RRGGBB bits as float32, black-body ramp):
+  pointcloud_from_flame(positions, temperature_k, fuel, frame_id="", stamp=0.0, header=None,
+                        rgb8=None) -> PointCloud2
+  pointcloud_from_sim(sim, frame_id="", stamp=None) -> PointCloud2   (stamp: sim.time)
+  flame_from_pointcloud(msg) -> FlameCloud(positions, temperature, fuel, rgb8, frame_id,
+                                           stamp_ns)
+  structured_from_pointcloud(msg) -> numpy structured array of any PointCloud2
+  flame_points_array(positions, temperature_k, fuel, rgb8=None) -> structured (n,) array
+  flame_point_fields(), pack_rgb(rgb8), unpack_rgb(packed), FIELD_NAMES, POINT_STEP,
+  FLAME_DTYPE
+Poses and wind (ValueError with the reason on NaN/inf, zero quaternion, unusable frame_id):
+  pose_from_msg(PoseStamped | Pose, accepted_frames=None, what="pose")
+      -> (position (3,), quaternion xyzw (4,), normalised)
+  pose_stamped(position, quaternion_xyzw=(0, 0, 0, 1), frame_id="", stamp=0.0) -> PoseStamped
+  wind_from_msg(Vector3Stamped | Vector3, accepted_frames=None, max_speed=None, what="wind")
+      -> (3,) m/s
+  vector3_stamped(vector, frame_id="", stamp=0.0) -> Vector3Stamped
+  check_frame(frame_id, accepted_frames, what), yaw_quaternion(yaw_rad)
+Time (stamp arguments accept float seconds, int nanoseconds or a builtin_interfaces/Time):
+  time_from_seconds(s), time_from_nanoseconds(ns), to_time(stamp), seconds_from_time(t),
+  nanoseconds_from_time(t), make_header(frame_id, stamp), clock_from_seconds(s) -> Clock
+Diagnostics:
+  diagnostics_from_statistics(stats, stamp=0.0, name=..., hardware_id="flame_sim",
+                              level=None, message=None, extra=None) -> DiagnosticArray
+  diagnostics_to_dict(msg) -> {status name: {key: value, "_level": int, "_message": str}}
+  OK, WARN, ERROR, STALE (DiagnosticStatus levels)
+"""
+from .diagnostics import (DEFAULT_KEYS, ERROR, OK, STALE, WARN, diagnostics_from_statistics,
+                          diagnostics_to_dict)
+from .geometry import (check_frame, pose_from_msg, pose_stamped, vector3_stamped,
+                       wind_from_msg, yaw_quaternion)
+from .pointcloud import (FIELD_NAMES, FLAME_DTYPE, POINT_STEP, FlameCloud,
+                         flame_from_pointcloud, flame_point_fields, flame_points_array,
+                         pack_rgb, pointcloud_from_flame, pointcloud_from_sim,
+                         structured_from_pointcloud, unpack_rgb)
+from .stamps import (clock_from_seconds, make_header, nanoseconds_from_time, seconds_from_time,
+                     time_from_nanoseconds, time_from_seconds, to_time)
+
+__all__ = [
+    "DEFAULT_KEYS", "ERROR", "OK", "STALE", "WARN", "diagnostics_from_statistics",
+    "diagnostics_to_dict", "check_frame", "pose_from_msg", "pose_stamped", "vector3_stamped",
+    "wind_from_msg", "yaw_quaternion", "FIELD_NAMES", "FLAME_DTYPE", "POINT_STEP", "FlameCloud",
+    "flame_from_pointcloud", "flame_point_fields", "flame_points_array", "pack_rgb",
+    "pointcloud_from_flame", "pointcloud_from_sim", "structured_from_pointcloud", "unpack_rgb",
+    "clock_from_seconds", "make_header", "nanoseconds_from_time", "seconds_from_time",
+    "time_from_nanoseconds", "time_from_seconds", "to_time",
+]
