@@ -1,0 +1,23 @@
+name: burner
+description: >
+  A 10 cm square gas burner in still air: a hot, fuelled slab feeding a flame of some tens of
+  centimetres and a few kW. Started from the candle's parameters Froude-scaled to the coarser
+  spacing (velocities and times grow as sqrt(length), diffusivities as length^1.5), then the
+  fuel diffusivity and reaction rate lowered so the flame neither runs away nor burns out at
+  the burner (see README, calibration).
+duration_s: 4.0
+parameters:
+  particle_spacing_m: 0.015
+  sound_speed_m_s: 7.3
+  kinematic_viscosity_m2_s: 3.0e-3
+  heat_diffusivity_k_h: 4.0e-3
+  fuel_diffusivity_k_f: 1.5e-6
+  reaction_rate_k_rs: 0.004
+  max_dt_s: 0.01
+solids:
+  - name: burner
+    shape: box
+    size: [0.10, 0.10, 0.02]
+    position: [0.0, 0.0, 0.0]
+    temperature_k: 1500.0
+    fuel: 1.0

@@ -1,0 +1,29 @@
+name: passing_plate
+description: >
+  A cold plate passes through a candle flame (paper fig. 7): while it cuts through, the flame
+  above it is cooled and pushed aside and the flame shrinks; after it has passed, the flame
+  grows back. The plate is kinematic: its scripted path is replaced by poses on
+  solids/plate/pose when the ROS node receives them.
+duration_s: 4.5
+solids:
+  - name: wick
+    shape: cylinder
+    size: [0.003, 0.006]
+    position: [0.0, 0.0, 0.003]
+    temperature_k: 1500.0
+    fuel: 1.0
+  - name: wax
+    shape: cylinder
+    size: [0.010, 0.006]
+    position: [0.0, 0.0, -0.0045]
+    temperature_k: 330.0
+    fuel: 0.0
+  - name: plate
+    shape: box
+    size: [0.036, 0.024, 0.003]   # one particle layer thick
+    temperature_k: 300.0
+    kinematic: true
+    position: [-0.05, 0.0, 0.015]
+    path:                       # [t, x, y, z]: 0.1 m/s from left to right
+      - [1.5, -0.05, 0.0, 0.015]
+      - [2.5, 0.05, 0.0, 0.015]

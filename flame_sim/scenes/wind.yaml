@@ -1,0 +1,25 @@
+name: wind
+description: >
+  A candle in a strong side wind (paper fig. 8): the wind rises to 1.5 m/s along +x, holds,
+  and falls again. While it blows, the flame bends downwind and shrinks as its heat is carried
+  away; afterwards it stands up again. A wind on the ROS topic replaces the schedule.
+duration_s: 4.5
+wind:                           # [t, vx, vy, vz] m/s, piecewise linear
+  - [0.0, 0.0, 0.0, 0.0]
+  - [1.5, 0.0, 0.0, 0.0]
+  - [1.7, 1.5, 0.0, 0.0]
+  - [3.0, 1.5, 0.0, 0.0]
+  - [3.2, 0.0, 0.0, 0.0]
+solids:
+  - name: wick
+    shape: cylinder
+    size: [0.003, 0.006]
+    position: [0.0, 0.0, 0.003]
+    temperature_k: 1500.0
+    fuel: 1.0
+  - name: wax
+    shape: cylinder
+    size: [0.010, 0.006]
+    position: [0.0, 0.0, -0.0045]
+    temperature_k: 330.0
+    fuel: 0.0

@@ -1,0 +1,79 @@
+"""Each compiled SPH and flame term against its numpy O(N^2) oracle; symmetric forces conserve
+momentum; gas at rest stays at rest."""
+import numpy as np
+import pytest
+
+import oracles
+from engine_helpers import QUIET, run_passes, scene
+from flame_sim.simulation import Simulation, lattice_mass
+from flame_sim.model import ModelParameters
+
+
+def _cloud(seed, n=300, spacing=0.003):
+    rng = np.random.default_rng(seed)
+    side = int(round(n ** (1 / 3)))
+    g = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = g * spacing + rng.uniform(-0.3, 0.3, g.shape) * spacing
+    v = rng.normal(0, 0.1, x.shape)
+    T = rng.uniform(300, 1800, len(x))
+    F = rng.uniform(0, 1, len(x))
+    return x, v, T, F
+
+
+@pytest.mark.parametrize("laplacian,kind", [(0, "mueller"), (1, "brookshaw")])
+def test_passes_match_oracle(laplacian, kind):
+    x, v, T, F = _cloud(3)
+    h = 0.006
+    m = lattice_mass(ModelParameters())
+    out = run_passes(x, v, T, F, m, h, stiffness=16.0, mu=5e-4 * 1.18, k_h=3e-4, k_f=8e-7,
+                     laplacian=laplacian, clamp=False)
+    xs, vs, Ts, Fs = out["x"], out["v"], out["T"], out["F"]
+    rho = oracles.density(xs, m, h)
+    np.testing.assert_allclose(out["rho"], rho, rtol=1e-10)
+    p = 16.0 * (rho - 1.18)
+    np.testing.assert_allclose(out["acc"], oracles.accelerations(xs, vs, rho, p, m, h, 5e-4 * 1.18),
+                               rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(out["normal"], oracles.color_normal(xs, rho, m, h),
+                               rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(out["dT"], oracles.heat_rate(xs, rho, Ts, m, h, 3e-4, kind),
+                               rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(out["dF"], oracles.fuel_rate(xs, rho, Ts, Fs, m, h, 8e-7, kind),
+                               rtol=1e-8, atol=1e-10)
+
+
+def test_clamped_pressure_is_never_negative():
+    x, v, T, F = _cloud(4)
+    out = run_passes(x * 1.3, v, T, F, lattice_mass(ModelParameters()), 0.006, clamp=True)
+    assert out["p"].min() >= 0.0 and (out["p"] == 0).any()
+
+
+def test_symmetric_forces_conserve_momentum():
+    x, v, T, F = _cloud(5)
+    m = lattice_mass(ModelParameters())
+    out = run_passes(x, v, T, F, m, 0.006, stiffness=16.0, mu=0.01, clamp=False)
+    force = m * out["acc"]
+    total = np.abs(force.sum(0))
+    scale = np.abs(force).sum(0)
+    assert np.all(total < 1e-10 * scale)
+
+
+def test_colour_normal_points_into_the_cloud():
+    x, v, T, F = _cloud(6, spacing=0.003)
+    out = run_passes(x, v, T, F, lattice_mass(ModelParameters()), 0.006)
+    centre = out["x"].mean(0)
+    outer = np.linalg.norm(out["x"] - centre, axis=1) > np.percentile(
+        np.linalg.norm(out["x"] - centre, axis=1), 80)
+    inward = ((centre - out["x"][outer]) * out["normal"][outer]).sum(1)
+    assert (inward > 0).mean() > 0.95
+
+
+def test_gas_at_rest_stays_at_rest():
+    s = scene(dict(QUIET), gas_block={"center": [0, 0, 0], "size": [0.03, 0.03, 0.03]})
+    sim = Simulation(s)
+    x0 = sim.fields.x[:sim.n].copy()
+    sim.advance(0.05)
+    assert sim.steps > 20
+    v = np.linalg.norm(sim.fields.v[:sim.n], axis=1)
+    # only the seed's 1 % jitter relaxes: mm/s, against the ~1 m/s of a flame's gas
+    assert v.max() < 5e-3
+    assert np.abs(np.sort(sim.fields.x[:sim.n], axis=0) - np.sort(x0, axis=0)).max() < 3e-4
