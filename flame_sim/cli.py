@@ -104,7 +104,8 @@ def run_scene(args) -> dict:
         raise SceneError(f"--duration: must be >= 0, got {duration}")
     sim = Simulation(scene, seed=args.seed, max_particles=args.max_particles)
     sinks = []
-    if args.rerun or args.rerun_spawn or args.rerun_connect or args.mcap or args.render:
+    if (args.rerun or args.rerun_spawn or args.rerun_connect or args.mcap or args.render
+            or args.animation):
         from .recording import open_sinks
         sinks = open_sinks(args, sim)
     t0 = time.perf_counter()

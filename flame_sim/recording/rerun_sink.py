@@ -1,0 +1,177 @@
+"""Rerun output: the flame, its solids, the wind and the statistics (DESIGN.md "Recordings").
+
+Entities: world/flame (Points3D, black-body colours, radius half the particle spacing),
+world/solids/<name> (its shape, posed by a Transform3D), world/wind (Arrows3D), stats/<key>
+(Scalars). Timelines sim_time (duration) and step (sequence). A default blueprint puts the 3D
+view beside the plots. The logging methods take plain arrays so that replay can feed them from
+an MCAP recording as well as from a live Simulation.
+"""
+from __future__ import annotations
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from flame_sim.colors import blackbody_rgb8
+
+from . import signals
+
+WIND_SCALE_M_PER_M_S = 0.01     # arrow length per wind speed: 1 m/s draws 1 cm
+WIND_ORIGIN_OFFSET = np.array([-0.03, 0.0, 0.04])
+STATS_KEYS = ("particles", "flame_particles", "flame_height_m", "max_temperature_k",
+              "step_time_ms", "real_time_factor", "dt_ms", "heat_release_w")
+_GRPC_PREFIXES = ("rerun://", "rerun+http://", "rerun+https://", "http://", "https://")
+
+
+def default_blueprint() -> rrb.Blueprint:
+    plots = rrb.Vertical(
+        rrb.TimeSeriesView(origin="stats", name="particles",
+                           contents=["stats/particles", "stats/flame_particles"]),
+        rrb.TimeSeriesView(origin="stats", name="flame height [m]",
+                           contents=["stats/flame_height_m"]),
+        rrb.TimeSeriesView(origin="stats", name="peak temperature [K]",
+                           contents=["stats/max_temperature_k"]),
+        rrb.TimeSeriesView(origin="stats", name="speed",
+                           contents=["stats/step_time_ms", "stats/real_time_factor"]),
+    )
+    return rrb.Blueprint(
+        rrb.Horizontal(rrb.Spatial3DView(origin="world", name="flame",
+                                         background=[12, 12, 16]),
+                       plots, column_shares=[3, 2]),
+        collapse_panels=True)
+
+
+def _shape_archetype(shape: str, size, color):
+    size = np.asarray(size, dtype=float)
+    if shape in ("box", "plate"):
+        return rr.Boxes3D(half_sizes=[size[:3] / 2.0], colors=[color], fill_mode="solid")
+    if shape == "sphere":
+        return rr.Ellipsoids3D(radii=[size[0]], colors=[color], fill_mode="solid")
+    if shape == "cylinder":
+        return rr.Cylinders3D(lengths=[size[1]], radii=[size[0]], colors=[color],
+                              fill_mode="solid")
+    raise ValueError(f"rerun: unknown solid shape {shape!r}")
+
+
+class RerunSink:
+    """One Rerun recording stream, to a file, a spawned viewer or a viewer at a gRPC URL."""
+
+    def __init__(self, stream: rr.RecordingStream, target: str):
+        self.rec = stream
+        self.target = target
+        self.frames = 0
+        self.points = 0
+        self.closed = False
+        self._scene_logged = False
+        self._poses = {}
+        self._last_wall = None
+
+    @classmethod
+    def from_target(cls, target: str, application_id: str = "flame_sim",
+                    recording_id: str | None = None) -> "RerunSink":
+        """'spawn' (a new viewer), a gRPC URL (rerun+http://host:9876/proxy) or a path.rrd."""
+        target = str(target)
+        rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        blueprint = default_blueprint()
+        if target == "spawn":
+            rec.spawn(default_blueprint=blueprint)
+        elif target.startswith(_GRPC_PREFIXES):
+            rec.connect_grpc(target, default_blueprint=blueprint)
+        elif target.endswith(".rrd"):
+            rec.save(target, default_blueprint=blueprint)
+        else:
+            raise ValueError(f"rerun: target must be 'spawn', a gRPC URL or a path ending in "
+                             f".rrd, got {target!r}")
+        return cls(rec, target)
+
+    # ------------------------------------------------------------------ plain-array API
+    def set_time(self, sim_time_s: float, step: int):
+        self.rec.set_time("sim_time", duration=float(sim_time_s))
+        self.rec.set_time("step", sequence=int(step))
+
+    def log_scene(self, solids, wind_origin=None):
+        """Static parts: view coordinates and each solid's shape. `solids` is an iterable of
+        (name, shape, size, rgb8)."""
+        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for name, shape, size, color in solids:
+            self.rec.log(f"world/solids/{name}", _shape_archetype(shape, size, color),
+                         static=True)
+        self.wind_origin = (WIND_ORIGIN_OFFSET if wind_origin is None
+                            else np.asarray(wind_origin, dtype=float))
+        self._scene_logged = True
+
+    def log_flame(self, positions, rgb8, radius_m: float):
+        positions = np.asarray(positions, dtype=np.float32).reshape(-1, 3)
+        self.rec.log("world/flame", rr.Points3D(positions, colors=np.asarray(rgb8, np.uint8),
+                                                radii=float(radius_m)))
+        self.frames += 1
+        self.points += len(positions)
+
+    def log_solid_pose(self, name: str, position, quaternion_xyzw):
+        pose = (tuple(np.round(np.asarray(position, float), 9)),
+                tuple(np.round(np.asarray(quaternion_xyzw, float), 9)))
+        if self._poses.get(name) == pose:
+            return  # still: Rerun keeps the last transform
+        self._poses[name] = pose
+        self.rec.log(f"world/solids/{name}",
+                     rr.Transform3D(translation=pose[0], quaternion=rr.Quaternion(xyzw=pose[1])))
+
+    def log_wind(self, wind):
+        if not getattr(self, "_scene_logged", False):
+            self.wind_origin = WIND_ORIGIN_OFFSET
+        v = np.asarray(wind, dtype=float) * WIND_SCALE_M_PER_M_S
+        self.rec.log("world/wind", rr.Arrows3D(origins=[self.wind_origin], vectors=[v],
+                                               colors=[[80, 160, 255]], radii=0.0008))
+
+    def log_stats(self, stats: dict):
+        for key, value in stats.items():
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                continue
+            if np.isfinite(value):
+                self.rec.log(f"stats/{key}", rr.Scalars(value))
+
+    # ------------------------------------------------------------------ Simulation API
+    def on_frame(self, sim):
+        with signals.critical():
+            self._on_frame(sim)
+
+    def _on_frame(self, sim):
+        p = sim.params
+        if not self._scene_logged:
+            solids = []
+            for spec in sim.scene.solids:
+                hot = spec.temperature_k > p.ignition_temperature_k
+                color = (blackbody_rgb8(spec.temperature_k) if hot
+                         else np.array([150, 150, 160], np.uint8))
+                solids.append((spec.name, spec.shape, spec.size, color))
+            base = (np.mean([s.position for s in sim.scene.solids], axis=0)
+                    if sim.scene.solids else np.zeros(3))
+            self.log_scene(solids, base + WIND_ORIGIN_OFFSET)
+        self.set_time(sim.time, sim.steps)
+        xyz, temps, _ = sim.flame_particles()
+        self.log_flame(xyz, blackbody_rgb8(temps), 0.5 * p.particle_spacing_m)
+        for name, body in sim.bodies.items():
+            self.log_solid_pose(name, body.position, body.orientation)
+        self.log_wind(sim.wind)
+        stats = sim.statistics()
+        wall, steps = sim.loop_wall_s, sim.steps
+        if self._last_wall is not None and steps > self._last_wall[1]:
+            last_wall, last_steps = self._last_wall
+            stats["step_time_ms"] = 1e3 * (wall - last_wall) / (steps - last_steps)
+        self._last_wall = (wall, steps)
+        stats["dt_ms"] = 1e3 * stats.get("dt_s", 0.0)
+        self.log_stats({k: stats[k] for k in STATS_KEYS if k in stats})
+
+    def close(self):
+        if self.closed:
+            return
+        signals.begin_closing()
+        self.closed = True
+        self.rec.flush(timeout_sec=10.0)
+        self.rec.disconnect()  # ends the file sink: writes the .rrd footer
+
+    def summary(self) -> dict:
+        return {"rerun_target": self.target, "rerun_frames": self.frames,
+                "rerun_points": self.points}

@@ -1,0 +1,86 @@
+"""Ctrl-C and SIGTERM that leave recordings valid.
+
+Python's default SIGTERM ends the process at once (no `finally`, no footer: a truncated .rrd
+and an MCAP without its summary). `install()` turns SIGINT and SIGTERM into SystemExit(128 +
+signal) raised in the main thread, so the CLI's `finally` closes every sink. A signal that lands
+inside a write is held until the write is done (a half-added message would corrupt the chunk),
+and once closing has begun further signals (an impatient second Ctrl-C) are only noted. Sinks
+still open at interpreter exit are closed by an atexit hook (a signal during start-up).
+"""
+from __future__ import annotations
+
+import atexit
+import signal
+import threading
+from contextlib import contextmanager
+
+
+class _State:
+    def __init__(self):
+        self.depth = 0          # nesting of critical sections in the main thread
+        self.pending = None     # a signal held back while in a critical section
+        self.closing = False    # closing has begun: signals no longer interrupt
+        self.raised = False
+        self.installed = False
+        self.sinks = []
+
+
+_state = _State()
+
+
+def _in_main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def _handler(signum, _frame):
+    if _state.closing or _state.raised:
+        _state.pending = _state.pending or signum
+        return
+    if _state.depth > 0:
+        _state.pending = signum
+        return
+    _state.raised = True
+    raise SystemExit(128 + signum)
+
+
+@contextmanager
+def critical():
+    """A region a signal must not interrupt (writing one message)."""
+    if not _in_main_thread():
+        yield
+        return
+    _state.depth += 1
+    try:
+        yield
+    finally:
+        _state.depth -= 1
+    if (_state.depth == 0 and _state.pending is not None and not _state.closing
+            and not _state.raised):
+        _state.raised = True
+        raise SystemExit(128 + _state.pending)
+
+
+def begin_closing():
+    """From here on a signal only gets noted: closing files must run to the end."""
+    _state.closing = True
+
+
+def _close_all():
+    begin_closing()
+    for sink in _state.sinks:
+        try:
+            sink.close()
+        except Exception:  # at exit nothing is left to report to; the others still close
+            pass
+
+
+def install(sinks):
+    """Route SIGINT/SIGTERM through the handler above and close `sinks` at exit (CLI only:
+    signal handlers can only be set from the main thread)."""
+    _state.sinks.extend(sinks)
+    if _state.installed or not _in_main_thread():
+        return
+    _state.installed = True
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _handler)
+    atexit.register(_close_all)
