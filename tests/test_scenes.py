@@ -1,0 +1,99 @@
+"""Every scene runs, stays finite and shows its paper figure's behaviour."""
+import numpy as np
+import pytest
+
+from flame_sim.config import load_scene
+from flame_sim.simulation import Simulation
+
+
+def _series(name, duration, every=0.1, **over):
+    sim = Simulation(load_scene(name, over))
+    rows = []
+    while sim.time < duration - 1e-9:
+        sim.advance(every)
+        st = sim.statistics()
+        x, _, _ = sim.flame_particles()
+        assert st["finite"], f"{name}: non-finite state at t={sim.time}"
+        rows.append((sim.time, st["flame_particles"], st["flame_height_m"],
+                     st["max_temperature_k"], x[:, 0].mean() if len(x) else 0.0, sim))
+    return rows
+
+
+def _window(rows, t0, t1, column):
+    return np.array([r[column] for r in rows if t0 <= r[0] <= t1 + 1e-9])
+
+
+def test_candle_reaches_a_candle_sized_steady_state():
+    rows = _series("candle", 3.0)
+    count_a, count_b = _window(rows, 1.0, 2.0, 1).mean(), _window(rows, 2.0, 3.0, 1).mean()
+    height_a, height_b = _window(rows, 1.0, 2.0, 2).mean(), _window(rows, 2.0, 3.0, 2).mean()
+    assert abs(count_a - count_b) < 0.2 * count_b      # settled
+    assert abs(height_a - height_b) < 0.2 * height_b
+    assert 0.01 < height_b < 0.06                      # a few centimetres
+    peak = np.median(_window(rows, 1.0, 3.0, 3))
+    assert 1300 < peak < 2300                          # a real candle peaks near 1670 K
+
+
+def test_passing_plate_shrinks_the_flame_and_it_recovers():
+    rows = _series("passing_plate", 4.0)
+    before = _window(rows, 0.8, 1.5, 2).mean()
+    during = _window(rows, 1.8, 2.3, 2).min()
+    after = _window(rows, 3.2, 4.0, 2).mean()
+    assert during < 0.8 * before
+    assert after > 0.85 * before
+
+
+def test_wind_moves_the_flame_downwind_and_shortens_it():
+    rows = _series("wind", 4.5)
+    calm_x, windy_x = _window(rows, 0.8, 1.5, 4).mean(), _window(rows, 2.0, 3.0, 4).mean()
+    calm_h, windy_h = _window(rows, 0.8, 1.5, 2).mean(), _window(rows, 2.0, 3.0, 2).mean()
+    assert windy_x - calm_x > 0.004                    # leans several mm along +x
+    assert windy_h < 0.92 * calm_h
+    assert _window(rows, 3.8, 4.5, 2).mean() > 0.9 * calm_h  # stands up again
+
+
+def _clusters(x, link):
+    parent = np.arange(len(x))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+    d2 = ((x[:, None] - x[None]) ** 2).sum(-1)
+    for a, b in zip(*np.nonzero(np.triu(d2 < link * link, 1))):
+        parent[find(a)] = find(b)
+    return len({find(a) for a in range(len(x))})
+
+
+def test_two_flames_merge_into_one():
+    sim = Simulation(load_scene("merge"))
+    link = sim.params.support_radius_m
+    sim.advance(0.05)
+    x, _, _ = sim.flame_particles()
+    assert _clusters(x, link) == 2 and x[:, 0].min() < -0.01 < 0.01 < x[:, 0].max()
+    sim.advance(0.95)
+    x, _, _ = sim.flame_particles()
+    assert _clusters(x, link) == 1
+    assert np.abs(x[:, 0]).min() < 0.003  # the gap between the wicks burns too
+
+
+def test_burner_is_burner_sized():
+    rows = _series("burner", 2.0, every=0.2)
+    height = _window(rows, 1.0, 2.0, 2).mean()
+    assert 0.08 < height < 0.6
+    sim = rows[-1][-1]
+    assert 500 < sim.heat_release_w() < 50_000
+
+
+@pytest.mark.parametrize("seed", [0, 7])
+def test_a_seed_makes_a_run_deterministic(seed):
+    over = {}
+    runs = []
+    for _ in range(2):
+        sim = Simulation(load_scene("candle", over), seed=seed)
+        sim.advance(0.3)
+        runs.append((sim.n, sim.fields.x[:sim.n].copy(), sim.fields.T[:sim.n].copy()))
+    assert runs[0][0] == runs[1][0]
+    np.testing.assert_array_equal(runs[0][1], runs[1][1])
+    np.testing.assert_array_equal(runs[0][2], runs[1][2])
