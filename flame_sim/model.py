@@ -30,7 +30,7 @@ class ModelParameters:
     """Every coefficient of MODEL.md, in SI. Defaults are the candle calibration (README)."""
 
     # --- resolution (fixed for a run: changing it needs a reset) ---
-    particle_spacing_m: float = _p(0.003, "m", "initial particle spacing d (one particle diameter)",
+    particle_spacing_m: float = _p(0.003, "m", "particle spacing d (one particle diameter)",
                                    1e-4, 1.0, runtime=False)
     smoothing_ratio: float = _p(2.0, "1", "support radius h over spacing d", 1.2, 4.0,
                                 runtime=False)

@@ -1,4 +1,4 @@
-"""Neighbour search over unbounded space (paper 5.1; Green 2008, "Particle-based fluid simulation").
+"""Neighbour search over unbounded space (paper 5.1; Green 2008, "Particle-based fluid sim.").
 
 Cells of size h are virtual: integer cell coordinates are hashed into a table of 2^k buckets, so
 no domain is declared and a flame may drift anywhere. Particles are counting-sorted by bucket
@@ -32,7 +32,8 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
 
     Writes per particle its integer cell (in the new order, into `cell`), the bucket offsets
     `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the hash mask M-1
-    (M, a power of two of at least 2n, follows the particle count, not the capacity). tmp_cell (n,3) and fill (M)
+    (M, a power of two of at least 2n, follows the particle count, not the capacity).
+    tmp_cell (n,3) and fill (M)
     are scratch buffers, passed in so that a step allocates nothing.
     """
     m = 64

@@ -31,8 +31,8 @@ def test_passes_match_oracle(laplacian, kind):
     rho = oracles.density(xs, m, h)
     np.testing.assert_allclose(out["rho"], rho, rtol=1e-10)
     p = 16.0 * (rho - 1.18)
-    np.testing.assert_allclose(out["acc"], oracles.accelerations(xs, vs, rho, p, m, h, 5e-4 * 1.18),
-                               rtol=1e-8, atol=1e-9)
+    expected_acc = oracles.accelerations(xs, vs, rho, p, m, h, 5e-4 * 1.18)
+    np.testing.assert_allclose(out["acc"], expected_acc, rtol=1e-8, atol=1e-9)
     np.testing.assert_allclose(out["normal"], oracles.color_normal(xs, rho, m, h),
                                rtol=1e-8, atol=1e-8)
     np.testing.assert_allclose(out["dT"], oracles.heat_rate(xs, rho, Ts, m, h, 3e-4, kind),
