@@ -66,7 +66,7 @@ CHUNK_WALL_S = 0.004      # aim of one advance() call: bounds how long a callbac
 MAX_CHUNK_STEPS = 64
 STATS_PERIOD_S = 0.5      # Simulation.statistics() costs masks and a percentile: not per frame
 RTF_WINDOW_S = 2.0
-FLOOD_RATE_HZ = 1000.0    # more input messages per second than this on one topic is a flood
+FLOOD_RATE_HZ = 500.0     # more input messages per second than this on one topic is a flood
 WARN_PERIOD_S = 2.0
 
 
@@ -131,6 +131,8 @@ class _Throttle:
         self.counts = {}
 
     def warn(self, key: str, text: str):
+        """key names the kind of problem; numbers and lists in it do not make it new."""
+        key = re.sub(r"\[[^\]]*\]|[-+]?\d[\d.e+-]*", "#", key)
         now = time.monotonic()
         with self._lock:
             self.counts[key] = self.counts.get(key, 0) + 1
@@ -385,7 +387,7 @@ class FlameSimNode(Node):
                 with self.sim_lock:
                     self.sim.set_parameters(**model)  # all-or-nothing, checked by the engine
             except (ParameterError, ValueError) as exc:
-                self.throttle.warn("parameter", f"parameter change refused: {exc}")
+                self.throttle.warn(f"parameter:{exc}", f"parameter change refused: {exc}")
                 return SetParametersResult(successful=False, reason=str(exc))
         if "frame_id" in node:
             self.frame_id = node["frame_id"]
@@ -437,7 +439,7 @@ class FlameSimNode(Node):
         try:
             position, quaternion = ma.pose_from_msg(msg, self._accepted_frames(), what=topic)
         except ValueError as exc:
-            self.throttle.warn(f"pose:{name}", f"{exc}; pose refused")
+            self.throttle.warn(f"pose:{exc}", f"{exc}; pose refused")
             return
         self.mailbox.put_pose(name, position, quaternion)
         if self.recorder is not None:
@@ -448,7 +450,7 @@ class FlameSimNode(Node):
         try:
             v = ma.wind_from_msg(msg, self._accepted_frames(), self.sim.MAX_WIND_M_S)
         except ValueError as exc:
-            self.throttle.warn("wind", f"{exc}; wind refused")
+            self.throttle.warn(f"wind:{exc}", f"{exc}; wind refused")
             return
         self.mailbox.put_wind(v)
         if self.recorder is not None:
@@ -464,12 +466,12 @@ class FlameSimNode(Node):
             try:
                 self.sim.drive_solid(name, position, quaternion)
             except ValueError as exc:
-                self.throttle.warn(f"pose:{name}", f"solids/{name}/pose refused: {exc}")
+                self.throttle.warn(f"pose:{exc}", f"solids/{name}/pose refused: {exc}")
         if wind is not None:
             try:
                 self.sim.set_wind(wind)
             except ValueError as exc:
-                self.throttle.warn("wind", f"wind refused: {exc}")
+                self.throttle.warn(f"wind:{exc}", f"wind refused: {exc}")
 
     def _check_unknown_solid_topics(self):
         """A pose topic for a solid this scene cannot be driven by is named in a warning."""

@@ -1,0 +1,304 @@
+"""The node over real DDS: a child process on its own ROS_DOMAIN_ID, driven from this process.
+
+One node serves the module (start-up may include compiling the kernels); tests run in file
+order and leave it running and reset.
+"""
+import math
+import re
+import signal
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped, Vector3Stamped
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
+                                SetParametersAtomically)
+from rclpy.parameter import Parameter, parameter_value_to_python
+from std_srvs.srv import SetBool, Trigger
+
+import msg_adapters as ma
+from ros_probe import REPO, Probe, domain_id, start_node, stop
+
+SCENE = REPO / "tests" / "data" / "plate_scene.yaml"
+RATE_HZ = 20.0
+PLATE_Z = 0.015
+PARK = (-0.08, 0.0, PLATE_Z)
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    domain = domain_id(0)
+    log = tmp_path_factory.mktemp("node") / "node.log"
+    proc = start_node(domain, log, {"scene": str(SCENE), "publish_rate_hz": RATE_HZ,
+                                    "frame_id": "world", "publish_clock": True})
+    probe = Probe(domain)
+    n = probe.node
+    env = type("Env", (), {})()
+    env.proc, env.probe, env.log = proc, probe, log
+    env.pose_pub = n.create_publisher(PoseStamped, "solids/plate/pose", 10)
+    env.wind_pub = n.create_publisher(Vector3Stamped, "wind", 10)
+    env.reset = n.create_client(Trigger, "/flame_sim/reset")
+    env.pause = n.create_client(SetBool, "/flame_sim/pause")
+    env.set_params = n.create_client(SetParameters, "/flame_sim/set_parameters")
+    env.set_atomic = n.create_client(SetParametersAtomically,
+                                     "/flame_sim/set_parameters_atomically")
+    env.get_params = n.create_client(GetParameters, "/flame_sim/get_parameters")
+    env.describe = n.create_client(DescribeParameters, "/flame_sim/describe_parameters")
+    try:
+        probe.wait_first_cloud(proc)
+        yield env
+    finally:
+        rc = stop(proc, signal.SIGINT)
+        probe.close()
+        text = log.read_text()
+        assert rc == 0, f"node exited with {rc} after SIGINT:\n{text[-3000:]}"
+        assert "Traceback" not in text, text[-3000:]
+
+
+def reset(env):
+    res = env.probe.call(env.reset, Trigger.Request())
+    assert res.success, res.message
+    return env.probe.wait_for(lambda: (c := env.probe.latest()) and c.t < 0.2 and c, 20.0,
+                              "a cloud after the reset")
+
+
+def flame_stats(clouds):
+    xs = [c.positions[:, 0].mean() for c in clouds if c.width > 10]
+    tops = [np.percentile(c.positions[:, 2], 98) for c in clouds if c.width > 10]
+    return float(np.median(xs)), float(np.median(tops))
+
+
+def collect_sim_span(env, span_s, timeout=60.0):
+    """Clouds received while the simulation advances span_s seconds."""
+    start = env.probe.latest().t
+    t0 = time.monotonic()
+    env.probe.wait_sim_time(start + span_s, timeout)
+    return env.probe.clouds_since(t0)
+
+
+def params_msg(**values):
+    return [Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+
+
+def get_param(env, name):
+    res = env.probe.call(env.get_params, GetParameters.Request(names=[name]))
+    return parameter_value_to_python(res.values[0])
+
+
+def test_points_layout_frame_stamps_and_rate(env):
+    t0 = time.monotonic()
+    time.sleep(3.0)
+    clouds = env.probe.clouds_since(t0)
+    assert len(clouds) > 10
+    c = clouds[-1]
+    assert c.fields == [("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1),
+                        ("temperature", 12, 7, 1), ("fuel", 16, 7, 1), ("rgb", 20, 7, 1)]
+    assert c.point_step == 24 and c.height == 1 and c.is_dense and not c.is_bigendian
+    assert c.frame_id == "world"
+    assert all(cl.width > 0 and cl.finite() for cl in clouds)
+    # flame particles are hot and fuelled (the engine's flame test), near the candle
+    assert np.all(c.temperature > 600.0) and np.all(c.fuel > 0.05)
+    assert np.all(np.abs(c.positions[:, :2]) < 0.05)
+    stamps = [cl.stamp_ns for cl in clouds]
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), "stamps must increase"
+    rate = (len(clouds) - 1) / (clouds[-1].received - clouds[0].received)
+    print(f"rate {rate:.2f} Hz, {len(clouds)} clouds, widths {clouds[0].width}..{c.width}")
+    assert 0.6 * RATE_HZ < rate < 1.25 * RATE_HZ, f"{rate:.1f} Hz for {RATE_HZ} requested"
+    # stamps are simulation time: /clock carries the same times
+    with env.probe.lock:
+        clocks = set(env.probe.clocks)
+    assert sum(s in clocks for s in stamps) >= len(stamps) - 2
+
+
+def test_diagnostics(env):
+    diag = env.probe.wait_for(lambda: env.probe.diagnostics and env.probe.diagnostics[-1]
+                              .get("flame_sim: simulation"), 10.0, "/diagnostics")
+    for key in ("particles", "flame_particles", "step_time_ms", "dt_s", "real_time_factor",
+                "budget_hits", "falling_behind", "requested_real_time_factor"):
+        assert key in diag, key
+    assert int(diag["particles"]) > int(diag["flame_particles"]) > 0
+    assert float(diag["step_time_ms"]) > 0 and float(diag["dt_s"]) > 0
+    behind = diag["falling_behind"] == "true"
+    # it says so, at WARN, when it cannot keep real time (this machine usually cannot)
+    assert (diag["_level"] == ma.WARN) == behind or diag["_level"] == ma.ERROR
+    if behind:
+        assert "falling behind" in diag["_message"]
+        assert float(diag["real_time_factor"]) < 1.0
+
+
+def test_parameters_declared_with_ranges_and_units(env):
+    names = ["sound_speed_m_s", "max_particles", "laplacian", "publish_rate_hz", "scene"]
+    res = env.probe.call(env.describe, DescribeParameters.Request(names=names))
+    d = {x.name: x for x in res.descriptors}
+    s = d["sound_speed_m_s"]
+    assert s.type == ParameterType.PARAMETER_DOUBLE and "m/s" in s.description
+    assert (s.floating_point_range[0].from_value, s.floating_point_range[0].to_value) == \
+        (0.05, 1000.0)
+    assert d["max_particles"].integer_range[0].from_value == 16
+    assert "mueller" in d["laplacian"].additional_constraints
+    assert d["scene"].read_only and not d["publish_rate_hz"].read_only
+
+
+def test_parameter_change_applied_and_bad_values_refused(env):
+    ok = env.probe.call(env.set_params, SetParameters.Request(
+        parameters=params_msg(sound_speed_m_s=5.0)))
+    assert ok.results[0].successful, ok.results[0].reason
+    assert get_param(env, "sound_speed_m_s") == 5.0
+    # out of the declared range: refused by the descriptor
+    bad = env.probe.call(env.set_params, SetParameters.Request(
+        parameters=params_msg(sound_speed_m_s=1e6)))
+    assert not bad.results[0].successful and bad.results[0].reason
+    # fixed for a run: refused by the engine with its reason
+    fixed = env.probe.call(env.set_params, SetParameters.Request(
+        parameters=params_msg(particle_spacing_m=0.004)))
+    assert not fixed.results[0].successful
+    assert "fixed" in fixed.results[0].reason
+    # below the particles alive now: only the engine can tell
+    low = env.probe.call(env.set_params, SetParameters.Request(
+        parameters=params_msg(max_particles=16)))
+    assert not low.results[0].successful and "max_particles" in low.results[0].reason
+    # all-or-nothing: one bad value in an atomic set changes nothing
+    atomic = env.probe.call(env.set_atomic, SetParametersAtomically.Request(
+        parameters=params_msg(kinematic_viscosity_m2_s=1e-3, laplacian="nonsense")))
+    assert not atomic.result.successful and "laplacian" in atomic.result.reason
+    assert get_param(env, "kinematic_viscosity_m2_s") == pytest.approx(5e-4)
+    assert get_param(env, "sound_speed_m_s") == 5.0
+    back = env.probe.call(env.set_params, SetParameters.Request(
+        parameters=params_msg(sound_speed_m_s=4.0)))
+    assert back.results[0].successful
+    assert env.proc.poll() is None
+
+
+def test_wind_leans_the_flame_downwind(env):
+    reset(env)
+    env.probe.wait_sim_time(0.4)
+    base_x, _ = flame_stats(collect_sim_span(env, 0.2))
+    for _ in range(3):
+        env.wind_pub.publish(ma.vector3_stamped([1.5, 0.0, 0.0], "world"))
+        time.sleep(0.05)
+    windy = collect_sim_span(env, 0.35)
+    lean_x, _ = flame_stats(windy[len(windy) // 2:])
+    print(f"wind: flame mean x {base_x:.4f} -> {lean_x:.4f} m")
+    assert lean_x > base_x + 0.003, f"mean x {base_x:.4f} -> {lean_x:.4f} m under +x wind"
+    env.wind_pub.publish(ma.vector3_stamped([0.0, 0.0, 0.0], ""))
+    reset(env)
+
+
+def test_driven_plate_pushes_the_flame_down(env):
+    """A cold plate driven across the flame at 0.1 m/s (simulation time) at 15 mm height: the
+    flame gets out of its way (fig. 7): its top drops below the plate while it passes."""
+    probe = env.probe
+    probe.wait_sim_time(0.5)
+    _, base_top = flame_stats(collect_sim_span(env, 0.2))
+    t_start = probe.latest().t
+    x0, speed = -0.05, 0.1
+    over = []
+    while True:
+        c = probe.latest()
+        x = x0 + speed * (c.t - t_start)
+        env.pose_pub.publish(ma.pose_stamped([x, 0.0, PLATE_Z], frame_id="world"))
+        if -0.005 <= x <= 0.012 and c.width > 10:
+            over.append(np.percentile(c.positions[:, 2], 98))
+        if x > 0.012:
+            break
+        time.sleep(0.02)
+    assert len(over) >= 5
+    over_top = float(np.median(over))
+    print(f"plate: flame top {base_top:.4f} -> {over_top:.4f} m over {len(over)} clouds")
+    assert base_top > 0.02
+    assert over_top < base_top - 0.004, f"flame top {base_top:.4f} -> {over_top:.4f} m"
+    env.pose_pub.publish(ma.pose_stamped(PARK, frame_id="world"))  # a jump: teleported
+    time.sleep(0.2)
+    reset(env)
+
+
+BAD_INPUTS = [
+    ("pose", ma.pose_stamped([math.nan, 0.0, PLATE_Z], frame_id="world"), "non-finite"),
+    ("pose", ma.pose_stamped([0.0, math.inf, PLATE_Z]), "non-finite"),
+    ("pose", ma.pose_stamped([0.0, 0.0, PLATE_Z], [0, 0, 0, 0]), "zero quaternion"),
+    ("pose", ma.pose_stamped([0.0, 0.0, PLATE_Z], frame_id="map"), "frame_id 'map'"),
+    ("pose", ma.pose_stamped([1e6, 0.0, 0.0]), "beyond 10 km"),
+    ("wind", ma.vector3_stamped([1e9, 0.0, 0.0]), "exceeds"),
+    ("wind", ma.vector3_stamped([math.nan, 0.0, 0.0]), "non-finite"),
+    ("wind", ma.vector3_stamped([1.0, 0.0, 0.0], "odom"), "frame_id 'odom'"),
+]
+
+
+def test_bad_inputs_are_refused_and_named(env):
+    probe = env.probe
+    ghost = probe.node.create_publisher(PoseStamped, "solids/ghost/pose", 10)
+    wick = probe.node.create_publisher(PoseStamped, "solids/wick/pose", 10)
+    for kind, msg, _ in BAD_INPUTS:
+        (env.pose_pub if kind == "pose" else env.wind_pub).publish(msg)
+        time.sleep(0.15)
+    for _ in range(3):
+        ghost.publish(ma.pose_stamped([0.0, 0.0, 0.02]))
+        wick.publish(ma.pose_stamped([0.0, 0.0, 0.02]))
+        time.sleep(0.5)
+    # a flood: thousands of winds as fast as this process can send them
+    t_flood = time.monotonic()
+    k = 0
+    while time.monotonic() - t_flood < 1.5:
+        env.wind_pub.publish(ma.vector3_stamped([0.0, 0.0, 0.0]))
+        k += 1
+    # still publishing finite clouds, with advancing stamps, and still at the candle
+    before = probe.latest().t
+    t0 = time.monotonic()
+    time.sleep(2.0)
+    clouds = probe.clouds_since(t0)
+    assert len(clouds) > 5 and clouds[-1].t > before
+    assert all(c.finite() and c.width > 0 for c in clouds)
+    assert np.all(np.abs(clouds[-1].positions) < 0.2)
+    assert env.proc.poll() is None
+    log = env.log.read_text()
+    for kind, _, reason in BAD_INPUTS:
+        topic = "solids/plate/pose" if kind == "pose" else "wind"
+        assert re.search(rf"{re.escape(topic)}.*{re.escape(reason)}", log), \
+            (topic, reason, log[-2000:])
+    assert re.search(r"solids/ghost/pose: solid 'ghost' does not exist", log), log[-2000:]
+    assert re.search(r"solids/wick/pose: solid 'wick' is not kinematic", log), log[-2000:]
+    assert re.search(r"wind: message flood", log), (k, log[-2000:])
+    probe.node.destroy_publisher(ghost)
+    probe.node.destroy_publisher(wick)
+
+
+def test_pause_and_resume(env):
+    probe = env.probe
+    res = probe.call(env.pause, SetBool.Request(data=True))
+    assert res.success and "paused" in res.message
+    time.sleep(0.3)
+    frozen = probe.latest().t
+    t0 = time.monotonic()
+    time.sleep(1.5)
+    assert all(c.t <= frozen for c in probe.clouds_since(t0)), "time went on while paused"
+    res = probe.call(env.pause, SetBool.Request(data=False))
+    assert res.success and "running" in res.message
+    probe.wait_sim_time(frozen + 0.05, timeout=20.0)
+
+
+def test_reset_restarts_the_scene(env):
+    probe = env.probe
+    probe.wait_sim_time(0.3)
+    c = reset(env)
+    assert c.t < 0.2
+    later = probe.wait_sim_time(c.t + 0.1)
+    assert later.finite()
+
+
+def test_sigterm_and_bad_scene(tmp_path):
+    """A second node, stopped by SIGTERM, exits 0; a scene it cannot load exits 2, named."""
+    domain = domain_id(37)
+    bad = start_node(domain, tmp_path / "bad.log", {"scene": "no_such_scene"})
+    assert bad.wait(60) == 2
+    assert "no_such_scene" in (tmp_path / "bad.log").read_text()
+    proc = start_node(domain, tmp_path / "term.log", {"publish_rate_hz": 10.0})
+    probe = Probe(domain, "probe_term")
+    try:
+        probe.wait_first_cloud(proc)
+        assert stop(proc, signal.SIGTERM) == 0
+        assert "shutting down" in (tmp_path / "term.log").read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.close()
