@@ -18,7 +18,9 @@ from . import signals
 __all__ = ["McapRecorder", "RerunSink", "SimMcapSink", "open_sinks", "SCENE_METADATA"]
 
 SCENE_METADATA = "flame_sim.scene"   # MCAP metadata record: what replay needs to draw solids
-DIAGNOSTICS_PERIOD_S = 0.1           # of simulated time; the node publishes at 1 Hz of wall time
+# /diagnostics with every frame (the node publishes at 1 Hz of wall time): a replay into Rerun
+# then has the step count and statistics of each frame
+DIAGNOSTICS_PERIOD_S = 0.0
 
 
 def __getattr__(name):

@@ -34,10 +34,14 @@ def default_blueprint() -> rrb.Blueprint:
         rrb.TimeSeriesView(origin="stats", name="speed",
                            contents=["stats/step_time_ms", "stats/real_time_factor"]),
     )
+    view = rrb.Spatial3DView(
+        origin="world", name="flame", background=[12, 12, 16],
+        # from the side and a little above, like the paper's figures
+        eye_controls=rrb.EyeControls3D(position=[0.015, -0.08, 0.04],
+                                       look_target=[0.0, 0.0, 0.02], eye_up=[0, 0, 1]))
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Spatial3DView(origin="world", name="flame",
-                                         background=[12, 12, 16]),
-                       plots, column_shares=[3, 2]),
+        rrb.Horizontal(view, plots, column_shares=[3, 2]),
+        rrb.TimePanel(timeline="sim_time", play_state="following"),
         collapse_panels=True)
 
 

@@ -1,0 +1,256 @@
+"""`flame-sim replay FILE.mcap`: republish a recording on ROS 2 with its original timing, or
+convert it to a Rerun recording (--rerun FILE.rrd | --rerun-spawn | --rerun-connect URL).
+
+Only a complete ROS 2 MCAP (cdr messages, ros2msg schemas, a summary section) is accepted; a
+truncated or foreign file is refused with the reason and exit code 2. Messages are sent as the
+recorded CDR bytes (no decode and re-encode), in log-time order, each at its recorded offset
+from the first divided by --rate.
+"""
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+import time
+from pathlib import Path
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+DISCOVERY_WAIT_S = 2.0   # before the first message: lets subscribers match (volatile QoS)
+
+
+class RecordingError(Exception):
+    pass
+
+
+class Recording:
+    """A validated MCAP file: its channels, schemas and metadata (the summary section)."""
+
+    def __init__(self, path):
+        from mcap.exceptions import McapError
+        from mcap.reader import make_reader
+
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise RecordingError(f"{str(self.path)!r}: no such file")
+        with open(self.path, "rb") as fh:
+            head = fh.read(len(MCAP_MAGIC))
+            fh.seek(0, 2)
+            size = fh.tell()
+            fh.seek(max(0, size - len(MCAP_MAGIC)))
+            tail = fh.read()
+        if head != MCAP_MAGIC:
+            raise RecordingError(f"{str(self.path)!r}: not an MCAP file (bad magic bytes)")
+        if tail != MCAP_MAGIC:
+            raise RecordingError(
+                f"{str(self.path)!r}: truncated MCAP file (no footer; the recording was cut "
+                f"off before it was closed). {self._readable_count()} messages in its complete "
+                f"chunks can still be read, e.g. with mcap's StreamReader")
+        try:
+            with open(self.path, "rb") as fh:
+                reader = make_reader(fh)
+                summary = reader.get_summary()
+                self.header = reader.get_header()
+                self.metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        except (McapError, ValueError, EOFError, KeyError) as exc:
+            raise RecordingError(f"{str(self.path)!r}: unreadable MCAP file: {exc}") from None
+        if summary is None:
+            raise RecordingError(f"{str(self.path)!r}: MCAP file has no summary section "
+                                 f"(not indexed); cannot replay it")
+        self.channels = summary.channels
+        self.schemas = summary.schemas
+        self.statistics = summary.statistics
+        foreign = [f"{c.topic} ({c.message_encoding or 'no encoding'})"
+                   for c in self.channels.values() if c.message_encoding != "cdr"]
+        foreign += [f"{c.topic} (schema {self.schemas[c.schema_id].encoding})"
+                    for c in self.channels.values()
+                    if c.schema_id in self.schemas
+                    and self.schemas[c.schema_id].encoding != "ros2msg"]
+        if foreign or not self.channels:
+            what = ", ".join(foreign) if foreign else "no channels"
+            raise RecordingError(f"{str(self.path)!r}: not a ROS 2 recording (expected cdr "
+                                 f"messages with ros2msg schemas): {what}")
+
+    def _readable_count(self) -> int:
+        from mcap.stream_reader import StreamReader
+        from mcap.records import Message
+        n = 0
+        try:
+            with open(self.path, "rb") as fh:
+                for record in StreamReader(fh, emit_chunks=False).records:
+                    n += isinstance(record, Message)
+        except Exception:  # the truncated tail; what came before is the count
+            pass
+        return n
+
+    def type_name(self, channel) -> str:
+        return self.schemas[channel.schema_id].name
+
+    def messages(self):
+        """(channel, message) in log-time order."""
+        from mcap.reader import make_reader
+        with open(self.path, "rb") as fh:
+            for _, channel, message in make_reader(fh).iter_messages(log_time_order=True):
+                yield channel, message
+
+    def scene(self) -> dict:
+        return self.metadata.get("flame_sim.scene", {})
+
+
+def message_class(type_name: str):
+    """The rclpy class of 'pkg/msg/Type' (or 'pkg/Type')."""
+    parts = type_name.split("/")
+    pkg, name = parts[0], parts[-1]
+    try:
+        return getattr(importlib.import_module(f"{pkg}.msg"), name)
+    except (ImportError, AttributeError):
+        raise RecordingError(f"message type {type_name} is not installed here "
+                             f"(no Python package {pkg}.msg with {name})") from None
+
+
+def _error(text: str) -> int:
+    print(f"flame-sim replay: error: {text}", file=sys.stderr)
+    return 2
+
+
+def main(args) -> int:
+    rate = float(getattr(args, "rate", 1.0) or 1.0)
+    if not rate > 0 or rate != rate or rate == float("inf"):
+        return _error(f"--rate must be a positive number, got {args.rate}")
+    try:
+        recording = Recording(args.file)
+        target = (getattr(args, "rerun", None)
+                  or ("spawn" if getattr(args, "rerun_spawn", False) else None)
+                  or getattr(args, "rerun_connect", None))
+        if target:
+            result = to_rerun(recording, target)
+        else:
+            result = republish(recording, rate, bool(getattr(args, "loop", False)))
+    except RecordingError as exc:
+        return _error(str(exc))
+    except KeyboardInterrupt:
+        return 130
+    print(json.dumps(result))
+    return 0
+
+
+def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
+              discovery_wait_s: float = DISCOVERY_WAIT_S) -> dict:
+    """Publish every message at its recorded spacing / rate; returns counts."""
+    import rclpy
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    classes = {cid: message_class(recording.type_name(c))
+               for cid, c in recording.channels.items()}
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                     reliability=ReliabilityPolicy.RELIABLE)
+    rclpy.init(args=None)
+    node = rclpy.create_node("flame_sim_replay")
+    published = 0
+    loops = 0
+    started = time.monotonic()
+    try:
+        pubs = {cid: node.create_publisher(classes[cid], c.topic, qos)
+                for cid, c in recording.channels.items()}
+        deadline = time.monotonic() + discovery_wait_s
+        while (time.monotonic() < deadline
+               and not all(p.get_subscription_count() > 0 for p in pubs.values())):
+            time.sleep(0.02)
+        started = time.monotonic()
+        while True:
+            loops += 1
+            t0_wall = time.monotonic()
+            t0_log = None
+            for channel, message in recording.messages():
+                if t0_log is None:
+                    t0_log = message.log_time
+                due = t0_wall + (message.log_time - t0_log) / 1e9 / rate
+                wait = due - time.monotonic()
+                if wait > 0:
+                    time.sleep(wait)
+                pubs[channel.id].publish(message.data)
+                published += 1
+            if not loop:
+                break
+        time.sleep(0.2)  # let the last reliable samples go out before the node is destroyed
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return {"published": published, "loops": loops, "topics": len(recording.channels),
+            "wall_s": time.monotonic() - started}
+
+
+def to_rerun(recording: Recording, target: str) -> dict:
+    """Turn a flame_sim recording (or any ROS 2 one with the same topics) into Rerun data."""
+    import numpy as np
+    from rclpy.serialization import deserialize_message
+
+    import msg_adapters as ma
+    from flame_sim.colors import blackbody_rgb8
+    from flame_sim.recording.rerun_sink import RerunSink
+
+    scene = recording.scene()
+    spacing = float(scene.get("particle_spacing_m", 0.003))
+    ignition = float(scene.get("ignition_temperature_k", 600.0))
+    solids = []
+    for s in json.loads(scene.get("solids", "[]")):
+        hot = s.get("temperature_k", 300.0) > ignition
+        color = (blackbody_rgb8(s["temperature_k"]) if hot
+                 else np.array([150, 150, 160], np.uint8))
+        solids.append((s["name"], s["shape"], s["size"], color))
+    classes = {cid: message_class(recording.type_name(c))
+               for cid, c in recording.channels.items()}
+    sink = RerunSink.from_target(target)
+    sink.log_scene(solids)
+    step = 0
+    frames = 0
+    try:
+        # diagnostics first within one stamp: they carry the step count of that frame
+        batch, batch_time = [], None
+        for channel, message in _with_sentinel(recording.messages()):
+            if channel is None or message.log_time != batch_time:
+                for ch, msg in sorted(batch, key=lambda cm: cm[0].topic != "/diagnostics"):
+                    step, frames = _log_one(sink, ch, deserialize_message(msg.data,
+                                                                          classes[ch.id]),
+                                            msg.log_time, step, frames, spacing, ma)
+                if channel is None:
+                    break
+                batch, batch_time = [], message.log_time
+            batch.append((channel, message))
+    finally:
+        sink.close()
+    return {"rerun_target": target, "rerun_frames": sink.frames, "rerun_points": sink.points}
+
+
+def _with_sentinel(items):
+    yield from items
+    yield None, None
+
+
+def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
+    topic = channel.topic
+    sink.set_time(log_time / 1e9, step)
+    if topic.endswith("flame/points"):
+        cloud = ma.flame_from_pointcloud(msg)
+        rgb = cloud.rgb8
+        if rgb is None and cloud.temperature is not None:
+            from flame_sim.colors import blackbody_rgb8
+            rgb = blackbody_rgb8(cloud.temperature)
+        sink.log_flame(cloud.positions, rgb, 0.5 * spacing)
+        frames += 1
+    elif topic.startswith("/solids/") and topic.endswith("/pose"):
+        position, quaternion = ma.pose_from_msg(msg)
+        sink.log_solid_pose(topic[len("/solids/"):-len("/pose")], position, quaternion)
+    elif topic.endswith("wind") and hasattr(msg, "vector"):
+        sink.log_wind([msg.vector.x, msg.vector.y, msg.vector.z])
+    elif topic == "/diagnostics":
+        values = {}
+        for status in msg.status:
+            values.update({kv.key: kv.value for kv in status.values})
+        if "steps" in values:
+            step = int(values["steps"])
+            sink.set_time(log_time / 1e9, step)
+        if "dt_s" in values:
+            values["dt_ms"] = 1e3 * float(values["dt_s"])
+        from flame_sim.recording.rerun_sink import STATS_KEYS
+        sink.log_stats({k: values[k] for k in STATS_KEYS if k in values})
+    return step, frames
