@@ -5,6 +5,10 @@ no domain is declared and a flame may drift anywhere. Particles are counting-sor
 (`sort_by_cell`), every per-particle field is then permuted together by the caller, and a
 fixed-width neighbour list is filled (`fill_neighbor_lists`). Different cells that share a
 bucket are told apart by the stored cell coordinates, so no pair is visited twice.
+
+The hash is row-coherent: hash(ix, iy, iz) = hash(iy, iz) + ix, so the three cells of a row
+that a particle's neighbourhood touches are three consecutive buckets, scanned as one range
+(9 ranges per particle instead of 27 scattered lookups).
 """
 import numpy as np
 from numba import njit, prange
@@ -22,8 +26,13 @@ def table_size_for(n: int) -> int:
 
 
 @njit(inline="always", cache=True)
+def row_hash(iy, iz, mask):
+    return ((iy * 19349663) ^ (iz * 83492791)) & mask
+
+
+@njit(inline="always", cache=True)
 def cell_hash(ix, iy, iz, mask):
-    return ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
+    return (row_hash(iy, iz, mask) + ix) & mask
 
 
 @njit(cache=True)
@@ -98,13 +107,21 @@ def fill_neighbor_lists(x, n, h, cell, bucket_start, mask, nbr, nbr_count):
         count = 0
         for dz in range(-1, 2):
             for dy in range(-1, 2):
-                for dx in range(-1, 2):
-                    ox = cx + dx
-                    oy = cy + dy
-                    oz = cz + dz
-                    b = cell_hash(ox, oy, oz, mask)
-                    for j in range(bucket_start[b], bucket_start[b + 1]):
-                        if cell[j, 0] != ox or cell[j, 1] != oy or cell[j, 2] != oz:
+                oy = cy + dy
+                oz = cz + dz
+                first = (row_hash(oy, oz, mask) + cx - 1) & mask
+                # one range of three buckets, or three ranges where the table wraps around
+                pieces = 1 if first + 2 <= mask else 3
+                for piece in range(pieces):
+                    if pieces == 1:
+                        lo = bucket_start[first]
+                        hi = bucket_start[first + 3]
+                    else:
+                        b = (first + piece) & mask
+                        lo = bucket_start[b]
+                        hi = bucket_start[b + 1]
+                    for j in range(lo, hi):
+                        if cell[j, 1] != oy or cell[j, 2] != oz or abs(cell[j, 0] - cx) > 1:
                             continue
                         r0 = xi0 - x[j, 0]
                         r1 = xi1 - x[j, 1]
