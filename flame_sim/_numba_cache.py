@@ -1,0 +1,36 @@
+"""Keep numba's on-disk cache consistent across engine modules.
+
+numba keys a cached function on its own source file only, yet a cached caller embeds the
+compiled code of the callees it inlined from other files: after an edit of neighbors.py, the
+cached step in simulation.py would still run the old search (and mixing versions has crashed).
+So the cache is stamped with a hash of all engine sources and dropped when they change.
+"""
+import hashlib
+import os
+from pathlib import Path
+
+_PACKAGE = Path(__file__).resolve().parent
+_STAMP = "engine_sources.sha256"
+
+
+def ensure_consistent_cache():
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return  # a user-chosen cache location is the user's to manage
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    cache = _PACKAGE / "__pycache__"
+    stamp = cache / _STAMP
+    try:
+        if stamp.read_text() == digest.hexdigest():
+            return
+    except OSError:
+        pass
+    try:
+        cache.mkdir(exist_ok=True)
+        for entry in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+            entry.unlink(missing_ok=True)
+        stamp.write_text(digest.hexdigest())
+    except OSError:
+        pass  # a read-only install: numba then falls back to compiling in memory
