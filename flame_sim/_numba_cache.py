@@ -11,15 +11,18 @@ from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
 _STAMP = "engine_sources.sha256"
+# the modules with compiled code (front ends are left out: editing them needs no recompile)
+_COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resampling.py",
+             "simulation.py", "particles.py")
 
 
 def ensure_consistent_cache():
     if os.environ.get("NUMBA_CACHE_DIR"):
         return  # a user-chosen cache location is the user's to manage
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE.glob("*.py")):
-        digest.update(path.name.encode())
-        digest.update(path.read_bytes())
+    for name in _COMPILED:
+        digest.update(name.encode())
+        digest.update((_PACKAGE / name).read_bytes())
     cache = _PACKAGE / "__pycache__"
     stamp = cache / _STAMP
     try:
