@@ -1,0 +1,16 @@
+"""Paper fig. 7: the passing_plate scene, and plate_driver moving the plate through the flame.
+
+Built from launch_scripts/description.py, as is `flame-sim-launch passing_plate`
+(the launcher that needs no ROS install).
+"""
+import os
+import sys
+
+
+def generate_launch_description():
+    try:
+        from launch_scripts._launch_file import launch_description
+    except ImportError:  # run from a source tree: the package sits next to this file
+        sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        from launch_scripts._launch_file import launch_description
+    return launch_description("passing_plate")
