@@ -196,6 +196,8 @@ class Frame:
     temperature: np.ndarray
     fuel: np.ndarray
     ready_ns: int  # time.monotonic_ns() when the frame was finished (latency studies)
+    poses: tuple = ()   # (name, position, quaternion) of every solid, for recordings
+    wind: np.ndarray | None = None
 
 
 class FramePublisher:
@@ -255,7 +257,22 @@ class FramePublisher:
                                 f"{msg.width}\n")
             self._latency.flush()
         if self.recorder is not None:
-            self.recorder.write(POINTS_TOPIC, msg, frame.stamp_ns)
+            self._record(frame, msg)
+
+    def _record(self, frame, msg):
+        """What a live subscriber sees, stamped with simulation time (as flame-sim run
+        --mcap records it): /clock, flame/points, every solid's pose, the wind."""
+        stamp = frame.stamp_ns
+        rec = self.recorder
+        resolve = self.node.resolve_topic_name
+        rec.write("/clock", Clock(clock=ma.time_from_nanoseconds(stamp)), stamp)
+        rec.write(resolve(POINTS_TOPIC), msg, stamp)
+        for name, position, quaternion in frame.poses:
+            rec.write(resolve(f"solids/{name}/pose"),
+                      ma.pose_stamped(position, quaternion, self.frame_id, stamp), stamp)
+        if frame.wind is not None:
+            rec.write(resolve(WIND_TOPIC), ma.vector3_stamped(frame.wind, self.frame_id, stamp),
+                      stamp)
 
     def close(self):
         with self._cond:
@@ -267,7 +284,8 @@ class FramePublisher:
 
 
 class _LockedRecorder:
-    """Serialises writes to the MCAP recorder (publisher thread and callbacks both write)."""
+    """Writes from the publisher thread and the diagnostics timer, one at a time; a failing
+    recorder stops recording, never the node."""
 
     def __init__(self, recorder, logger):
         self._rec = recorder
@@ -302,12 +320,11 @@ class FlameSimNode(Node):
         self.publish_rate_hz = float(self.get_parameter("publish_rate_hz").value)
         self.real_time_factor = float(self.get_parameter("real_time_factor").value)
 
-        # recorders first: a spawned viewer starts before numba's threads exist
-        self.recorder = self._open_mcap(self.get_parameter("mcap_path").value)
-        self.rerun = self._open_rerun(self.get_parameter("rerun").value)
-
         from flame_sim.simulation import Simulation
         self.sim = Simulation(self.scene, seed=int(self.get_parameter("seed").value))
+        # recorders before the first step: a spawned viewer starts before numba's threads
+        self.recorder = self._open_mcap(self.get_parameter("mcap_path").value)
+        self.rerun = self._open_rerun(self.get_parameter("rerun").value)
         self.sim_lock = threading.Lock()
         self.mailbox = _Mailbox()
         self._stop = threading.Event()
@@ -408,7 +425,14 @@ class FlameSimNode(Node):
             return None
         try:
             from flame_sim.recording import McapRecorder
-            return _LockedRecorder(McapRecorder(path), self.get_logger())
+            try:
+                from flame_sim.recording import SCENE_METADATA, scene_metadata
+                meta = {SCENE_METADATA: scene_metadata(self.sim, self.frame_id)}
+            except ImportError:  # older recording module: no scene record for replay
+                meta = None
+            rec = McapRecorder(path, metadata=meta) if meta else McapRecorder(path)
+            self.get_logger().info(f"recording to {path!r}")
+            return _LockedRecorder(rec, self.get_logger())
         except Exception as exc:  # ImportError or a bad path: live topics still work
             self.get_logger().error(f"mcap_path {path!r}: recording disabled: {exc!r}")
             return None
@@ -442,8 +466,6 @@ class FlameSimNode(Node):
             self.throttle.warn(f"pose:{exc}", f"{exc}; pose refused")
             return
         self.mailbox.put_pose(name, position, quaternion)
-        if self.recorder is not None:
-            self.recorder.write(topic, msg, self._sim_time_ns())
 
     def _on_wind(self, msg):
         self._flood_check(WIND_TOPIC)
@@ -453,8 +475,6 @@ class FlameSimNode(Node):
             self.throttle.warn(f"wind:{exc}", f"{exc}; wind refused")
             return
         self.mailbox.put_wind(v)
-        if self.recorder is not None:
-            self.recorder.write(WIND_TOPIC, msg, self._sim_time_ns())
 
     def _sim_time_ns(self):
         return round(self.sim.time * 1e9)
@@ -536,8 +556,11 @@ class FlameSimNode(Node):
             level = ma.WARN
             message = (f"falling behind: real-time factor {pace['real_time_factor']:.2f} of "
                        f"{requested:g} requested; running as fast as it can")
-        self.diag_pub.publish(ma.diagnostics_from_statistics(
-            stats, self._sim_time_ns(), level=level, message=message, extra=extra))
+        msg = ma.diagnostics_from_statistics(stats, self._sim_time_ns(), level=level,
+                                             message=message, extra=extra)
+        self.diag_pub.publish(msg)
+        if self.recorder is not None and pace["ready"]:
+            self.recorder.write("/diagnostics", msg, self._sim_time_ns())
 
     # ------------------------------------------------------------- simulation thread
     def _run_guarded(self):
@@ -555,7 +578,12 @@ class FlameSimNode(Node):
 
     def _emit_frame(self):
         x, t, f = self.sim.flame_particles()
-        frame = Frame(self._sim_time_ns(), x, t, f, time.monotonic_ns())
+        poses = ()
+        if self.recorder is not None:
+            poses = tuple((name, b.position.copy(), b.orientation.copy())
+                          for name, b in self.sim.bodies.items())
+        frame = Frame(self._sim_time_ns(), x, t, f, time.monotonic_ns(), poses,
+                      self.sim.wind.copy())
         self.publisher.submit(frame)
         if self.rerun is not None:
             try:

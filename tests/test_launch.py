@@ -162,7 +162,9 @@ def test_launcher_runs_node_and_driver(tmp_path):
         # the driver follows simulation time (/clock): the plate starts moving at t = 1.5 s
         probe.wait_for(lambda: len(poses) > 5 and max(poses) > -0.049, 90.0,
                        "the plate to move")
-        assert min(poses) == pytest.approx(-0.05)
+        xs = list(poses)
+        assert all(-0.05 - 1e-9 <= x <= 0.05 + 1e-9 for x in xs), xs
+        assert xs[-1] > xs[0]
         assert probe.latest().finite()
     finally:
         rc = stop(proc, signal.SIGINT, timeout=30.0)

@@ -302,3 +302,48 @@ def test_sigterm_and_bad_scene(tmp_path):
         if proc.poll() is None:
             proc.kill()
         probe.close()
+
+
+def test_recordings_from_the_node(tmp_path):
+    """mcap_path and rerun set: the MCAP holds what subscribers got (decoded equal), and both
+    files are complete after SIGINT."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    domain = domain_id(71)
+    bag = tmp_path / "node.mcap"
+    rrd = tmp_path / "node.rrd"
+    proc = start_node(domain, tmp_path / "rec.log", {"publish_rate_hz": 10.0,
+                                                     "mcap_path": str(bag), "rerun": str(rrd)})
+    probe = Probe(domain, "probe_rec")
+    try:
+        probe.wait_first_cloud(proc)
+        probe.wait_sim_time(probe.latest().t + 0.3)
+        time.sleep(1.5)  # a /diagnostics message too
+        assert stop(proc, signal.SIGINT) == 0
+        received = {c.stamp_ns: c for c in probe.clouds}
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.close()
+    log = (tmp_path / "rec.log").read_text()
+    assert "recording disabled" not in log and "viewer disabled" not in log, log
+    topics = {}
+    matched = 0
+    with open(bag, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            topics[channel.topic] = schema.name
+            if channel.topic == "/flame/points" and message.log_time in received:
+                cloud = ma.flame_from_pointcloud(decoded)
+                live = received[message.log_time]
+                np.testing.assert_array_equal(cloud.positions, live.positions)
+                np.testing.assert_array_equal(cloud.temperature, live.temperature)
+                matched += 1
+    assert topics["/flame/points"] == "sensor_msgs/msg/PointCloud2"
+    assert topics["/clock"] == "rosgraph_msgs/msg/Clock"
+    assert topics["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
+    assert topics["/wind"] == "geometry_msgs/msg/Vector3Stamped"
+    assert topics["/solids/wick/pose"] == "geometry_msgs/msg/PoseStamped"
+    assert matched >= 3
+    assert rrd.stat().st_size > 1000
