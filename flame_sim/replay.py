@@ -11,11 +11,15 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+import threading
 import time
 from pathlib import Path
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
-DISCOVERY_WAIT_S = 2.0   # before the first message: lets subscribers match (volatile QoS)
+DISCOVERY_WAIT_S = 3.0   # before the first message: lets subscribers match (volatile QoS)
+# a publisher sees a subscriber before that subscriber has matched the publisher: samples sent
+# in between are dropped, so wait a little longer once every topic has a subscriber
+DISCOVERY_SETTLE_S = 1.0
 
 
 class RecordingError(Exception):
@@ -113,7 +117,8 @@ def _error(text: str) -> int:
 
 
 def main(args) -> int:
-    rate = float(getattr(args, "rate", 1.0) or 1.0)
+    rate = getattr(args, "rate", None)
+    rate = 1.0 if rate is None else float(rate)
     if not rate > 0 or rate != rate or rate == float("inf"):
         return _error(f"--rate must be a positive number, got {args.rate}")
     try:
@@ -127,6 +132,8 @@ def main(args) -> int:
             result = republish(recording, rate, bool(getattr(args, "loop", False)))
     except RecordingError as exc:
         return _error(str(exc))
+    except _Stopped as stop:
+        return 128 + stop.signum
     except KeyboardInterrupt:
         return 130
     print(json.dumps(result))
@@ -136,14 +143,21 @@ def main(args) -> int:
 def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
               discovery_wait_s: float = DISCOVERY_WAIT_S) -> dict:
     """Publish every message at its recorded spacing / rate; returns counts."""
+    import signal
+
     import rclpy
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
 
     classes = {cid: message_class(recording.type_name(c))
                for cid, c in recording.channels.items()}
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                      reliability=ReliabilityPolicy.RELIABLE)
-    rclpy.init(args=None)
+    # our own handlers: Ctrl-C or SIGTERM ends the replay between two messages, quietly
+    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _interrupt)
+        signal.signal(signal.SIGTERM, _interrupt)
     node = rclpy.create_node("flame_sim_replay")
     published = 0
     loops = 0
@@ -155,6 +169,8 @@ def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
         while (time.monotonic() < deadline
                and not all(p.get_subscription_count() > 0 for p in pubs.values())):
             time.sleep(0.02)
+        if any(p.get_subscription_count() > 0 for p in pubs.values()):
+            time.sleep(DISCOVERY_SETTLE_S)
         started = time.monotonic()
         while True:
             loops += 1
@@ -177,6 +193,16 @@ def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
         rclpy.try_shutdown()
     return {"published": published, "loops": loops, "topics": len(recording.channels),
             "wall_s": time.monotonic() - started}
+
+
+class _Stopped(KeyboardInterrupt):
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _interrupt(signum, _frame):
+    raise _Stopped(signum)
 
 
 def to_rerun(recording: Recording, target: str) -> dict:
