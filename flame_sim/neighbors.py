@@ -88,16 +88,28 @@ def permute_rows(a, order, n, scratch):
     a[:n] = scratch[:n]
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def fill_neighbor_lists(x, n, h, cell, bucket_start, mask, nbr, nbr_count):
     """For each particle the indices j (j = i included) with |x_i - x_j| < h.
 
     nbr is (capacity, K); a particle with more than K neighbours keeps the first K and
     nbr_count holds its true count, so the caller can widen K and run again.
     """
+    fill_neighbor_lists_of(x, n, h, cell, bucket_start, mask, np.ones(0, np.int8), nbr,
+                           nbr_count)
+
+
+@njit(parallel=True, cache=True)
+def fill_neighbor_lists_of(x, n, h, cell, bucket_start, mask, wanted, nbr, nbr_count):
+    """As fill_neighbor_lists, for the particles with wanted[i] != 0 only (all if `wanted` is
+    empty); the others get a count of 0. They are still found as neighbours of the rest."""
     h2 = h * h
     width = nbr.shape[1]
+    everyone = wanted.shape[0] == 0
     for i in prange(n):
+        if not everyone and wanted[i] == 0:
+            nbr_count[i] = 0
+            continue
         cx = cell[i, 0]
         cy = cell[i, 1]
         cz = cell[i, 2]
@@ -121,15 +133,18 @@ def fill_neighbor_lists(x, n, h, cell, bucket_start, mask, nbr, nbr_count):
                         lo = bucket_start[b]
                         hi = bucket_start[b + 1]
                     for j in range(lo, hi):
-                        if cell[j, 1] != oy or cell[j, 2] != oz or abs(cell[j, 0] - cx) > 1:
-                            continue
                         r0 = xi0 - x[j, 0]
                         r1 = xi1 - x[j, 1]
                         r2 = xi2 - x[j, 2]
-                        if r0 * r0 + r1 * r1 + r2 * r2 < h2:
-                            if count < width:
-                                nbr[i, count] = j
-                            count += 1
+                        if r0 * r0 + r1 * r1 + r2 * r2 >= h2:
+                            continue
+                        # a bucket may also hold another row's cells: count j only from
+                        # the row it belongs to (the distance test first: it is cheaper)
+                        if cell[j, 1] != oy or cell[j, 2] != oz or abs(cell[j, 0] - cx) > 1:
+                            continue
+                        if count < width:
+                            nbr[i, count] = j
+                        count += 1
         nbr_count[i] = count
 
 

@@ -23,8 +23,8 @@ INT_FIELDS = {"solid": np.int32, "flame_nbr": np.int32, "delete": np.int8}
 
 # Buffers of the neighbour search and of the permutation (scratch of each field type).
 Grid = namedtuple("Grid", ["cell", "bucket_start", "order", "bucket_of", "tmp_cell", "fill",
-                           "nbr", "nbr_count", "scratch3", "scratch1", "scratch_i32",
-                           "scratch_i8"])
+                           "nbr", "nbr_count", "wanted", "scratch3", "scratch1",
+                           "scratch_i32", "scratch_i8"])
 
 # Proposed additions, applied at the start of the next step.
 Pending = namedtuple("Pending", ["x", "v", "accepted", "scratch_cell", "bucket_start", "order",
@@ -71,7 +71,7 @@ def allocate_grid(capacity: int, width: int, dtype) -> Grid:
         order=np.zeros(capacity, dtype=np.int64), bucket_of=np.zeros(capacity, dtype=np.int64),
         tmp_cell=np.zeros((capacity, 3), dtype=np.int64), fill=np.zeros(m, dtype=np.int64),
         nbr=np.zeros((capacity, width), dtype=np.int32),
-        nbr_count=np.zeros(capacity, dtype=np.int32),
+        nbr_count=np.zeros(capacity, dtype=np.int32), wanted=np.zeros(capacity, dtype=np.int8),
         scratch3=np.zeros((capacity, 3), dtype=dtype), scratch1=np.zeros(capacity, dtype=dtype),
         scratch_i32=np.zeros(capacity, dtype=np.int32),
         scratch_i8=np.zeros(capacity, dtype=np.int8))

@@ -19,7 +19,7 @@ from .combustion import (LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER, buoyancy_accele
 from .config import Scene
 from .kernels import kernel_coefficients
 from .model import FIELDS, ModelParameters, ParameterError
-from .neighbors import fill_neighbor_lists, permute_rows, sort_by_cell
+from .neighbors import fill_neighbor_lists_of, permute_rows, sort_by_cell
 from .particles import (allocate_fields, allocate_grid, allocate_pending, grow_fields)
 from .solids import angular_velocity, posed_points, rigid_velocities, shape_points
 from .sph import density_pass, interaction_pass, pressure_pass
@@ -194,7 +194,12 @@ def flame_step_sph(f, g, c, counters, n, mask):
     """The usual SPH part: neighbour lists, density, pressure, forces and diffusions.
     Returns False when a neighbour list overflowed and must be widened."""
     h = c[K_H]
-    fill_neighbor_lists(f.x, n, h, g.cell, g.bucket_start, mask, g.nbr, g.nbr_count)
+    # Cold solids need no neighbour list (their density is rho_0 by definition and they are
+    # not integrated); burning ones need theirs for the normals of resampling (5.2.1).
+    for i in range(n):
+        g.wanted[i] = f.solid[i] < 0 or is_flame(f.T[i], f.F[i], c[K_TIGNITE], c[K_FMIN])
+    fill_neighbor_lists_of(f.x, n, h, g.cell, g.bucket_start, mask, g.wanted, g.nbr,
+                           g.nbr_count)
     width = g.nbr.shape[1]
     most = 0
     for i in range(n):

@@ -50,11 +50,16 @@ def color_normal_pair(m_j, rho_j, grad_poly6):
 def density_pass(x, T, F, solid, n, nbr, nbr_count, mass, h, c_poly6, rho0,
                  t_ignite, f_min, rho, flame_nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included. Solid particles stand for a full-density
-    wall, so their density is at least rho_0. Also counts flame particles among the neighbours
-    (self included) while the pairs are visited, as paper 5.2.2 asks."""
+    wall: their density is rho_0 (so their pressure is 0) and they need no sum. Also counts
+    flame particles among the neighbours (self included) while the pairs are visited, as paper
+    5.2.2 asks."""
     h2 = h * h
     width = nbr.shape[1]
     for i in prange(n):
+        if solid[i] >= 0:
+            rho[i] = rho0
+            flame_nbr_count[i] = 0
+            continue
         s = 0.0
         flames = 0
         cnt = min(nbr_count[i], width)
@@ -66,10 +71,7 @@ def density_pass(x, T, F, solid, n, nbr, nbr_count, mass, h, c_poly6, rho0,
             s += poly6(r0 * r0 + r1 * r1 + r2 * r2, h2, c_poly6)
             if is_flame(T[j], F[j], t_ignite, f_min):
                 flames += 1
-        s *= mass
-        if solid[i] >= 0 and s < rho0:
-            s = rho0
-        rho[i] = s
+        rho[i] = s * mass
         flame_nbr_count[i] = flames
 
 
