@@ -1,0 +1,217 @@
+"""Engine speed (issue 2, 'Speed'): particle-steps per second of the plain WCSPH step and of the
+full flame step at 2.5k-200k particles, the spread of the cost per particle-step, memory over
+10,000 steps, the first step with a warm numba cache, the real-time factor of every shipped
+scene, and the real-time factor at the paper's particle counts (about 2,500 and 5,000).
+
+Run: python bench/engine_speed.py [--quick]   (or: flame-sim bench engine_speed)
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import (PLAIN, available_scenes, block_scene, cli, machine, pyplot,  # noqa: E402
+                    simulation, timed_steps, write_csv)
+from flame_sim.config import load_scene  # noqa: E402
+from flame_sim.simulation import Simulation  # noqa: E402
+
+
+def rss_mib() -> float:
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1]) / 1024.0
+    return float("nan")
+
+
+def throughput(sizes, budget_ps: float, repeats: int):
+    """Particle-steps/s: best of `repeats` timings (the machine is noisy; best is the least
+    disturbed), plain and full step side by side at each size."""
+    rows = []
+    for n in sizes:
+        kinds = {
+            "plain": block_scene(n, **PLAIN),
+            # hot, fuelled block: every flame term runs on every particle (resampling off so
+            # that the count stays n; its own cost is measured with the scenes below)
+            "flame": block_scene(n, temperature=1000.0, fuel=1.0, resampling_enabled=False),
+        }
+        for kind, scene in kinds.items():
+            sim = simulation(scene)
+            timed_steps(sim, 3)  # neighbour-list width settles, caches warm
+            steps = max(5, int(budget_ps / sim.n))
+            best = min(timed_steps(sim, steps) for _ in range(repeats))
+            rows.append({"kind": kind, "particles": sim.n, "steps": steps, "wall_s": best,
+                         "particle_steps_per_s": sim.n * steps / best,
+                         "ns_per_particle_step": 1e9 * best / (sim.n * steps),
+                         "finite": sim.statistics()["finite"]})
+            print(rows[-1], flush=True)
+    return rows
+
+
+def memory(steps: int, sample: int):
+    """RSS and Python-heap (tracemalloc) every `sample` steps of the candle (resampling on:
+    the particle count moves, so any per-step allocation would show)."""
+    rows = []
+    sim = Simulation(load_scene("candle"))
+    sim.advance(1e6, max_steps=sample)  # past the first growth of the arrays
+    tracemalloc.start()
+    base_heap = tracemalloc.get_traced_memory()[0]
+    done = 0
+    while done <= steps:
+        heap = tracemalloc.get_traced_memory()[0] - base_heap
+        rows.append({"step": done, "rss_mib": rss_mib(), "python_heap_kib": heap / 1024.0,
+                     "particles": sim.n, "capacity": sim.fields.x.shape[0]})
+        sim.advance(1e6, max_steps=sample)
+        done += sample
+    tracemalloc.stop()
+    return rows
+
+
+_FIRST_STEP = """
+import time, json
+t0 = time.perf_counter()
+from flame_sim.config import load_scene
+from flame_sim.simulation import Simulation
+sim = Simulation(load_scene('candle'))
+t1 = time.perf_counter()
+sim.step()
+t2 = time.perf_counter()
+print(json.dumps({'import_and_build_s': t1 - t0, 'first_step_s': t2 - t1}))
+"""
+
+
+def first_step():
+    """A fresh interpreter (the numba cache is warm from the runs before): import + build, and
+    the first step (numba loads the cached machine code here)."""
+    out = subprocess.run([sys.executable, "-c", _FIRST_STEP], capture_output=True, text=True,
+                         check=True, env=dict(os.environ))
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def scene_rtf(duration_override=None):
+    rows = []
+    for name in available_scenes():
+        scene = load_scene(name)
+        sim = Simulation(scene)
+        sim.step()  # loads the compiled code; not part of the run
+        duration = duration_override or scene.duration_s
+        counts = []
+        t0 = time.perf_counter()
+        frame = 1.0 / scene.frame_rate_hz
+        while sim.time < duration - 1e-9:
+            sim.advance(min(frame, duration - sim.time))
+            counts.append(sim.n)
+        wall = time.perf_counter() - t0
+        st = sim.statistics()
+        rows.append({"scene": name, "sim_s": sim.time, "wall_s": wall,
+                     "real_time_factor": (sim.time - st["dt_s"]) / wall if wall else 0.0,
+                     "steps": sim.steps, "mean_dt_s": sim.time / max(sim.steps, 1),
+                     "mean_particles": float(np.mean(counts)), "max_particles": max(counts),
+                     "flame_particles_end": st["flame_particles"], "finite": st["finite"]})
+        print(rows[-1], flush=True)
+    return rows
+
+
+# Spacings that put the candle at about 2,500 and 5,000 particles (measured: the count grows
+# as spacing^-3.1 here); the flame stays candle-sized, so the SI scales are honest.
+PAPER_SPACINGS = {2500: 0.00155, 5000: 0.00124, 800: 0.0022}
+
+
+def paper_counts(targets, warmup_s: float, measure_s: float):
+    """The candle at a finer spacing so that it holds about the paper's particle counts: honest
+    SI scales (a candle-sized flame), CFL-bounded steps, default parameters otherwise."""
+    rows = []
+    for target in targets:
+        for precision in ("float64", "float32"):
+            spacing = PAPER_SPACINGS[target]
+            sim = Simulation(load_scene("candle", overrides={
+                "particle_spacing_m": spacing, "precision": precision,
+                "max_particles": 8 * target}))
+            sim.advance(warmup_s)
+            t0, s0 = sim.loop_wall_s, sim.steps
+            counts = []
+            while sim.time < warmup_s + measure_s - 1e-9:
+                sim.advance(min(1 / 30, warmup_s + measure_s - sim.time))
+                counts.append(sim.n)
+            wall = sim.loop_wall_s - t0
+            rows.append({"target_particles": target, "precision": precision,
+                         "spacing_m": spacing, "mean_particles": float(np.mean(counts)),
+                         "steps": sim.steps - s0, "mean_dt_s": measure_s / (sim.steps - s0),
+                         "real_time_factor": measure_s / wall,
+                         "particle_steps_per_s": float(np.mean(counts)) * (sim.steps - s0) / wall,
+                         "flame_height_m": sim.flame_height_m(),
+                         "finite": sim.statistics()["finite"]})
+            print(rows[-1], flush=True)
+    return rows
+
+
+def run(out: Path, quick: bool = False):
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sizes = [500, 2000] if quick else [2500, 10000, 50000, 200000]
+    tp = throughput(sizes, 2e5 if quick else 4e6, 1 if quick else 3)
+    files = [write_csv(out / "engine_speed_throughput.csv", tp)]
+    mem = memory(200 if quick else 10000, 100 if quick else 500)
+    files.append(write_csv(out / "engine_speed_memory.csv", mem))
+    fs = first_step()
+    rtf = scene_rtf(0.1 if quick else None)
+    files.append(write_csv(out / "engine_speed_scenes.csv", rtf))
+    pc = paper_counts([800] if quick else [2500, 5000], 0.1 if quick else 1.0,
+                      0.05 if quick else 0.5)
+    files.append(write_csv(out / "engine_speed_paper_counts.csv", pc))
+    summary = {"machine": machine(), "load_avg_1min_at_end": os.getloadavg()[0], **fs}
+    for kind in ("plain", "flame"):
+        ns = [r["ns_per_particle_step"] for r in tp if r["kind"] == kind]
+        summary[f"{kind}_cost_spread"] = max(ns) / min(ns) - 1.0
+        summary[f"{kind}_min_Mps"] = min(r["particle_steps_per_s"] for r in tp
+                                         if r["kind"] == kind) / 1e6
+    summary["rss_growth_mib"] = mem[-1]["rss_mib"] - mem[0]["rss_mib"]
+    summary["python_heap_growth_kib"] = mem[-1]["python_heap_kib"] - mem[0]["python_heap_kib"]
+    files.append(write_csv(out / "engine_speed_summary.csv", [summary]))
+    print(summary)
+
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    for kind, mark in (("plain", "o-"), ("flame", "s-")):
+        r = [x for x in tp if x["kind"] == kind]
+        ax[0].plot([x["particles"] for x in r], [x["particle_steps_per_s"] / 1e6 for x in r],
+                   mark, label=f"{kind} step")
+    ax[0].axhline(2.5, color="C0", ls=":", label="target plain 2.5 M")
+    ax[0].axhline(2.0, color="C1", ls=":", label="target flame 2.0 M")
+    ax[0].set_xscale("log")
+    ax[0].set_xlabel("particles")
+    ax[0].set_ylabel("M particle-steps / s")
+    ax[0].set_title("throughput (2 cores)")
+    ax[0].legend(fontsize=8)
+    ax[1].plot([m["step"] for m in mem], [m["rss_mib"] for m in mem], label="RSS [MiB]")
+    ax[1].plot([m["step"] for m in mem], [m["python_heap_kib"] / 1024 for m in mem],
+               label="Python heap growth [MiB]")
+    ax[1].set_xlabel("step (candle)")
+    ax[1].set_title("memory over the run")
+    ax[1].legend(fontsize=8)
+    names = [r["scene"] for r in rtf] + [f"candle {r['target_particles']} {r['precision']}"
+                                         for r in pc]
+    vals = [r["real_time_factor"] for r in rtf] + [r["real_time_factor"] for r in pc]
+    ax[2].barh(names, vals, color=["C2"] * len(rtf) + ["C3"] * len(pc))
+    ax[2].axvline(1.0, color="k", ls=":")
+    ax[2].set_xscale("log")
+    ax[2].set_xlabel("real-time factor")
+    ax[2].set_title("scenes and the paper's counts")
+    fig.tight_layout()
+    png = out / "engine_speed.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    files.append(png)
+    return files
+
+
+if __name__ == "__main__":
+    cli(run, __doc__)
