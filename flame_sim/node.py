@@ -68,6 +68,10 @@ STATS_PERIOD_S = 0.5      # Simulation.statistics() costs masks and a percentile
 RTF_WINDOW_S = 2.0
 FLOOD_RATE_HZ = 500.0     # more input messages per second than this on one topic is a flood
 WARN_PERIOD_S = 2.0
+# the engine is held at most one chunk, except while its kernels compile at start-up (up to a
+# minute in a fresh checkout): callbacks then answer "busy" instead of blocking the executor
+LOCK_TIMEOUT_S = 1.0
+BUSY = "the engine is starting (compiling its kernels); try again in a moment"
 
 
 def _node_parameters():
@@ -400,12 +404,15 @@ class FlameSimNode(Node):
         if "frame_id" in node and not isinstance(node["frame_id"], str):
             return SetParametersResult(successful=False, reason="frame_id: expected a string")
         if model:
+            if not self.sim_lock.acquire(timeout=LOCK_TIMEOUT_S):
+                return SetParametersResult(successful=False, reason=BUSY)
             try:
-                with self.sim_lock:
-                    self.sim.set_parameters(**model)  # all-or-nothing, checked by the engine
+                self.sim.set_parameters(**model)  # all-or-nothing, checked by the engine
             except (ParameterError, ValueError) as exc:
                 self.throttle.warn(f"parameter:{exc}", f"parameter change refused: {exc}")
                 return SetParametersResult(successful=False, reason=str(exc))
+            finally:
+                self.sim_lock.release()
         if "frame_id" in node:
             self.frame_id = node["frame_id"]
             self.publisher.frame_id = self.frame_id
@@ -508,9 +515,14 @@ class FlameSimNode(Node):
 
     # ------------------------------------------------------------- services
     def _on_reset(self, request, response):
-        with self.sim_lock:
+        if not self.sim_lock.acquire(timeout=LOCK_TIMEOUT_S):
+            response.success, response.message = False, BUSY
+            return response
+        try:
             self.sim.reset()
             self.mailbox.take()  # inputs sent before the reset belong to the old run
+        finally:
+            self.sim_lock.release()
         self._rebase = True
         self.mailbox.wake.set()
         response.success = True
