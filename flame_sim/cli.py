@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     replay.add_argument("file")
     replay.add_argument("--rate", type=float, default=1.0)
     replay.add_argument("--loop", action="store_true")
+    replay.add_argument("--delay", type=float, default=0.0, metavar="SECONDS",
+                        help="wait this long after subscribers are found, before the first "
+                             "message (as ros2 bag play --delay)")
     rviewer = replay.add_mutually_exclusive_group()
     rviewer.add_argument("--rerun", metavar="FILE.rrd")
     rviewer.add_argument("--rerun-spawn", action="store_true")

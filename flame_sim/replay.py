@@ -121,6 +121,9 @@ def main(args) -> int:
     rate = 1.0 if rate is None else float(rate)
     if not rate > 0 or rate != rate or rate == float("inf"):
         return _error(f"--rate must be a positive number, got {args.rate}")
+    delay = float(getattr(args, "delay", 0.0) or 0.0)
+    if not 0.0 <= delay < 3600.0:
+        return _error(f"--delay must be between 0 and 3600 s, got {delay}")
     try:
         recording = Recording(args.file)
         target = (getattr(args, "rerun", None)
@@ -129,7 +132,8 @@ def main(args) -> int:
         if target:
             result = to_rerun(recording, target)
         else:
-            result = republish(recording, rate, bool(getattr(args, "loop", False)))
+            result = republish(recording, rate, bool(getattr(args, "loop", False)),
+                               delay_s=delay)
     except RecordingError as exc:
         return _error(str(exc))
     except _Stopped as stop:
@@ -141,7 +145,7 @@ def main(args) -> int:
 
 
 def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
-              discovery_wait_s: float = DISCOVERY_WAIT_S) -> dict:
+              discovery_wait_s: float = DISCOVERY_WAIT_S, delay_s: float = 0.0) -> dict:
     """Publish every message at its recorded spacing / rate; returns counts."""
     import signal
 
@@ -171,6 +175,7 @@ def republish(recording: Recording, rate: float = 1.0, loop: bool = False,
             time.sleep(0.02)
         if any(p.get_subscription_count() > 0 for p in pubs.values()):
             time.sleep(DISCOVERY_SETTLE_S)
+        time.sleep(delay_s)
         started = time.monotonic()
         while True:
             loops += 1

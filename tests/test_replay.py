@@ -90,6 +90,12 @@ def collect(proc, timeout=60):
     return [json.loads(line) for line in out.splitlines() if line.startswith("[")]
 
 
+# the subscriber must also have matched the replay's publishers (a volatile reader drops what
+# came before); on a busy 2-core machine that can take a second or two after the publisher
+# side has matched
+DELAY = ["--delay", "2"]
+
+
 def replay(*args, **kw):
     return subprocess.run([str(BIN / "flame-sim"), "replay", *map(str, args)], cwd=REPO,
                           env=ros_env(), capture_output=True, text=True, **kw)
@@ -98,7 +104,7 @@ def replay(*args, **kw):
 def test_replay_delivers_every_message_in_order_with_the_recorded_spacing(synthetic):
     n = len(OFFSETS_MS)
     sub = start_subscriber(3 * n, 30)
-    out = replay(synthetic, timeout=60)
+    out = replay(synthetic, *DELAY, timeout=60)
     assert out.returncode == 0, out.stderr
     assert json.loads(out.stdout.strip().splitlines()[-1])["published"] == 3 * n
     got = collect(sub)
@@ -117,7 +123,7 @@ def test_replay_delivers_every_message_in_order_with_the_recorded_spacing(synthe
 def test_rate_scales_the_timing(synthetic):
     n = len(OFFSETS_MS)
     sub = start_subscriber(3 * n, 30)
-    out = replay(synthetic, "--rate", 4, timeout=60)
+    out = replay(synthetic, "--rate", 4, *DELAY, timeout=60)
     assert out.returncode == 0, out.stderr
     recv = [r for topic, r, _ in collect(sub) if topic == "/wind"]
     assert len(recv) == n
@@ -129,7 +135,7 @@ def test_loop_repeats_until_interrupted(synthetic):
     n = len(OFFSETS_MS)
     sub = start_subscriber(3 * (n + 5), 30)  # counts all three topics
     proc = subprocess.Popen([str(BIN / "flame-sim"), "replay", str(synthetic), "--loop",
-                             "--rate", "4"], cwd=REPO, env=ros_env(),
+                             "--rate", "4", *DELAY], cwd=REPO, env=ros_env(),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     got = collect(sub)
     proc.send_signal(signal.SIGINT)
@@ -154,7 +160,8 @@ def test_replay_into_rerun(tmp_path):
     assert "Cylinders3D:radii" in entities["/world/solids/wick"]  # shapes from the metadata
 
 
-@pytest.mark.parametrize("case", ["truncated", "foreign", "not_mcap", "missing", "rate"])
+@pytest.mark.parametrize("case", ["truncated", "foreign", "not_mcap", "missing", "rate",
+                                  "delay"])
 def test_bad_input_is_a_clear_error_not_a_traceback(tmp_path, synthetic, case):
     data = synthetic.read_bytes()
     path = tmp_path / f"{case}.mcap"
@@ -177,9 +184,12 @@ def test_bad_input_is_a_clear_error_not_a_traceback(tmp_path, synthetic, case):
         expect = "not an MCAP file"
     elif case == "missing":
         expect = "no such file"
-    else:
+    elif case == "rate":
         args = [synthetic, "--rate", "0"]
         expect = "--rate"
+    else:
+        args = [synthetic, "--delay", "-1"]
+        expect = "--delay"
     out = replay(*args, timeout=60)
     assert out.returncode == 2
     assert expect in out.stderr and "Traceback" not in out.stderr, out.stderr

@@ -52,11 +52,24 @@ class SimMcapSink:
 
     def __init__(self, path, sim, frame_id: str = "world"):
         from .mcap_writer import McapRecorder
+        self._warm_up()
         self.frame_id = frame_id
         self.recorder = McapRecorder(path, metadata={SCENE_METADATA:
                                                      scene_metadata(sim, frame_id)})
         self._next_diag = 0.0
         self._last = None
+
+    @staticmethod
+    def _warm_up():
+        """Import the message packages and load each type's C type support now (start-up)
+        rather than in the first frame."""
+        from rclpy.serialization import serialize_message
+
+        import msg_adapters as ma
+        for msg in (ma.clock_from_seconds(0.0), ma.pointcloud_from_flame([[0, 0, 0]], [1], [0]),
+                    ma.pose_stamped([0, 0, 0]), ma.vector3_stamped([0, 0, 0]),
+                    ma.diagnostics_from_statistics({})):
+            serialize_message(msg)
 
     def on_frame(self, sim):
         import msg_adapters as ma
