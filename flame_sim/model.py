@@ -50,15 +50,15 @@ class ModelParameters:
     ignition_temperature_k: float = _p(600.0, "K", "flame particle test: T > T_ignite",
                                        1.0, 1e5)
     min_flame_fuel: float = _p(0.05, "1", "flame particle test: F > F_min", 0.0, 1e3)
-    buoyancy_k_buo: float = _p(0.005, "m/s^2/K", "k_buo: buoyant acceleration per kelvin "
+    buoyancy_k_buo: float = _p(0.012, "m/s^2/K", "k_buo: buoyant acceleration per kelvin "
                                "above T_amb (paper 4.4, read as an acceleration)", 0.0, 10.0)
     heat_diffusivity_k_h: float = _p(3.0e-4, "m^2/s", "k_h of heat diffusion (paper 4.5)",
                                      0.0, 10.0)
     fuel_diffusivity_k_f: float = _p(8.0e-7, "m^2/s/K", "k_f of fuel diffusion, times the pair "
                                      "temperature (paper 4.6)", 0.0, 1.0)
-    reaction_rate_k_rs: float = _p(0.025, "1/(K s)", "k_rs: S = k_rs T F (paper 4.7)", 0.0, 100.0)
+    reaction_rate_k_rs: float = _p(0.03, "1/(K s)", "k_rs: S = k_rs T F (paper 4.7)", 0.0, 100.0)
     fuel_consumption_k_cf: float = _p(1.0, "1", "k_cf: dF/dt = -k_cf S", 0.0, 1e3)
-    heat_production_k_pt: float = _p(3000.0, "K", "k_pt: dT/dt = k_pt S", 0.0, 1e6)
+    heat_production_k_pt: float = _p(3600.0, "K", "k_pt: dT/dt = k_pt S", 0.0, 1e6)
     laplacian: str = _p("mueller", "", "Laplacian of the diffusions: 'mueller' (the paper's "
                         "viscosity-kernel Laplacian) or 'brookshaw' (Brookshaw 1985)",
                         choices=LAPLACIANS)

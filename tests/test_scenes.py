@@ -46,10 +46,13 @@ def test_passing_plate_shrinks_the_flame_and_it_recovers():
 def test_wind_moves_the_flame_downwind_and_shortens_it():
     rows = _series("wind", 4.5)
     calm_x, windy_x = _window(rows, 0.8, 1.5, 4).mean(), _window(rows, 2.0, 3.0, 4).mean()
-    calm_h, windy_h = _window(rows, 0.8, 1.5, 2).mean(), _window(rows, 2.0, 3.0, 2).mean()
+    # medians: a gust may tear off a puff of flame that flies high for a frame
+    calm_h, windy_h = np.median(_window(rows, 0.8, 1.5, 2)), np.median(_window(rows, 2.0, 3.0, 2))
+    calm_n, windy_n = _window(rows, 0.8, 1.5, 1).mean(), _window(rows, 2.0, 3.0, 1).mean()
     assert windy_x - calm_x > 0.004                    # leans several mm along +x
-    assert windy_h < 0.92 * calm_h
-    assert _window(rows, 3.8, 4.5, 2).mean() > 0.9 * calm_h  # stands up again
+    assert windy_h < 0.92 * calm_h                     # shorter
+    assert windy_n < 0.8 * calm_n                      # and smaller: its heat is blown away
+    assert np.median(_window(rows, 3.8, 4.5, 2)) > 0.9 * calm_h  # stands up again
 
 
 def _clusters(x, link):

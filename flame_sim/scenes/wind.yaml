@@ -1,14 +1,14 @@
 name: wind
 description: >
-  A candle in a strong side wind (paper fig. 8): the wind rises to 1.5 m/s along +x, holds,
+  A candle in a strong side wind (paper fig. 8): the wind rises to 2.5 m/s along +x, holds,
   and falls again. While it blows, the flame bends downwind and shrinks as its heat is carried
   away; afterwards it stands up again. A wind on the ROS topic replaces the schedule.
 duration_s: 4.5
 wind:                           # [t, vx, vy, vz] m/s, piecewise linear
   - [0.0, 0.0, 0.0, 0.0]
   - [1.5, 0.0, 0.0, 0.0]
-  - [1.7, 1.5, 0.0, 0.0]
-  - [3.0, 1.5, 0.0, 0.0]
+  - [1.7, 2.5, 0.0, 0.0]
+  - [3.0, 2.5, 0.0, 0.0]
   - [3.2, 0.0, 0.0, 0.0]
 solids:
   - name: wick
