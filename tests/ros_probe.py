@@ -157,7 +157,7 @@ class Probe:
         if not client.wait_for_service(timeout_sec=timeout):
             raise AssertionError(f"service {client.srv_name} not available")
         future = client.call_async(request)
-        self.wait_for(future.done, timeout, f"a response of {client.srv_name}")
+        self.wait_for(future.done, timeout, f"a response of {client.srv_name}", poll=0.001)
         return future.result()
 
     def close(self):

@@ -263,6 +263,58 @@ def test_bad_inputs_are_refused_and_named(env):
     probe.node.destroy_publisher(wick)
 
 
+def set_node_param(env, **values):
+    res = env.probe.call(env.set_params, SetParameters.Request(parameters=params_msg(**values)))
+    assert all(r.successful for r in res.results), [r.reason for r in res.results]
+
+
+def sim_rate(clouds):
+    """Simulated seconds per wall second, from the stamps and arrival times."""
+    return (clouds[-1].t - clouds[0].t) / (clouds[-1].received - clouds[0].received)
+
+
+def test_pacing_follows_the_real_time_factor(env):
+    """Simulation time follows wall time x real_time_factor when the machine can keep up; when
+    it cannot, clouds still come at the publish rate, /diagnostics says it is falling behind,
+    and the backlog is dropped instead of growing."""
+    probe = env.probe
+    try:
+        set_node_param(env, real_time_factor=0.2)
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        time.sleep(3.0)
+        slow = probe.clouds_since(t0)
+        assert sim_rate(slow) == pytest.approx(0.2, rel=0.15), sim_rate(slow)
+        set_node_param(env, real_time_factor=50.0)  # far beyond any machine here
+        time.sleep(0.5)
+        t0 = time.monotonic()
+        time.sleep(3.0)
+        fast = probe.clouds_since(t0)
+        rate = (len(fast) - 1) / (fast[-1].received - fast[0].received)
+        assert rate > 0.6 * RATE_HZ, f"{rate:.1f} clouds/s while behind"
+        assert sim_rate(fast) < 50.0 * 0.5
+        probe.diagnostics.clear()
+        diag = probe.wait_for(lambda: probe.diagnostics and probe.diagnostics[-1].get(
+            "flame_sim: simulation"), 10.0, "/diagnostics")
+        assert diag["falling_behind"] == "true" and "falling behind" in diag["_message"]
+        assert int(diag["backlog_drops"]) > 0
+    finally:
+        set_node_param(env, real_time_factor=1.0)
+
+
+def test_callbacks_do_not_wait_behind_steps(env):
+    """Service round trips while the simulation runs flat out (it cannot keep real time)."""
+    rtts = []
+    for _ in range(15):
+        t0 = time.perf_counter()
+        res = env.probe.call(env.pause, SetBool.Request(data=False))
+        rtts.append(time.perf_counter() - t0)
+        assert res.success
+        time.sleep(0.03)
+    print(f"pause round trips: median {1e3 * np.median(rtts):.1f} ms, max {1e3 * max(rtts):.1f}")
+    assert np.median(rtts) < 0.03 and max(rtts) < 0.5
+
+
 def test_pause_and_resume(env):
     probe = env.probe
     res = probe.call(env.pause, SetBool.Request(data=True))
