@@ -186,25 +186,25 @@ def test_wind_leans_the_flame_downwind(env):
 
 
 def test_driven_plate_pushes_the_flame_down(env):
-    """A cold plate driven across the flame at 0.1 m/s (simulation time) at 15 mm height: the
+    """A cold plate driven across the flame at 5 cm/s (simulation time) at 15 mm height: the
     flame gets out of its way (fig. 7): its top drops below the plate while it passes."""
     probe = env.probe
     probe.wait_sim_time(0.5)
     _, base_top = flame_stats(collect_sim_span(env, 0.2))
     t_start = probe.latest().t
-    x0, speed = -0.05, 0.1
-    over = []
+    x0, speed = -0.05, 0.05
+    over = {}
     while True:
         c = probe.latest()
         x = x0 + speed * (c.t - t_start)
         env.pose_pub.publish(ma.pose_stamped([x, 0.0, PLATE_Z], frame_id="world"))
         if -0.005 <= x <= 0.012 and c.width > 10:
-            over.append(np.percentile(c.positions[:, 2], 98))
+            over[c.stamp_ns] = np.percentile(c.positions[:, 2], 98)
         if x > 0.012:
             break
         time.sleep(0.02)
     assert len(over) >= 5
-    over_top = float(np.median(over))
+    over_top = float(np.median(list(over.values())))
     print(f"plate: flame top {base_top:.4f} -> {over_top:.4f} m over {len(over)} clouds")
     assert base_top > 0.02
     assert over_top < base_top - 0.004, f"flame top {base_top:.4f} -> {over_top:.4f} m"
