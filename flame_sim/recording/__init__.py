@@ -23,6 +23,17 @@ SCENE_METADATA = "flame_sim.scene"   # MCAP metadata record: what replay needs t
 DIAGNOSTICS_PERIOD_S = 0.0
 
 
+_stats_cache = [None, None]
+
+
+def frame_statistics(sim) -> dict:
+    """sim.statistics() once per frame, shared by the sinks (a copy: sinks may add keys)."""
+    key = (id(sim), sim.steps, sim.time, sim.n)
+    if _stats_cache[0] != key:
+        _stats_cache[:] = [key, sim.statistics()]
+    return dict(_stats_cache[1])
+
+
 def __getattr__(name):
     # lazy, so `from flame_sim.recording import McapRecorder` does not load rerun and back
     if name == "McapRecorder":
@@ -85,7 +96,7 @@ class SimMcapSink:
         rec.write("/wind", ma.vector3_stamped(sim.wind, self.frame_id, stamp_ns), stamp_ns)
         if sim.time >= self._next_diag - 1e-9:
             self._next_diag = sim.time + DIAGNOSTICS_PERIOD_S
-            stats = sim.statistics()
+            stats = frame_statistics(sim)
             extra = {"real_time_factor": stats["real_time_factor"]}
             if self._last is not None and sim.steps > self._last[1]:
                 extra["step_time_ms"] = (1e3 * (sim.loop_wall_s - self._last[0])

@@ -14,7 +14,7 @@ import rerun.blueprint as rrb
 
 from flame_sim.colors import blackbody_rgb8
 
-from . import signals
+from . import frame_statistics, signals
 
 WIND_SCALE_M_PER_M_S = 0.01     # arrow length per wind speed: 1 m/s draws 1 cm
 WIND_ORIGIN_OFFSET = np.array([-0.03, 0.0, 0.04])
@@ -68,7 +68,11 @@ class RerunSink:
         self.closed = False
         self._scene_logged = False
         self._poses = {}
+        self._wind = None
         self._last_wall = None
+        self._time = (0.0, 0)
+        self._stats = {}        # key -> [(sim_time, step, value)] not yet sent
+        self._stats_rows = 0
 
     @classmethod
     def from_target(cls, target: str, application_id: str = "flame_sim",
@@ -89,7 +93,10 @@ class RerunSink:
         return cls(rec, target)
 
     # ------------------------------------------------------------------ plain-array API
+    STATS_BATCH = 15   # frames of statistics sent together as columns (one call per key)
+
     def set_time(self, sim_time_s: float, step: int):
+        self._time = (float(sim_time_s), int(step))
         self.rec.set_time("sim_time", duration=float(sim_time_s))
         self.rec.set_time("step", sequence=int(step))
 
@@ -121,20 +128,42 @@ class RerunSink:
                      rr.Transform3D(translation=pose[0], quaternion=rr.Quaternion(xyzw=pose[1])))
 
     def log_wind(self, wind):
-        if not getattr(self, "_scene_logged", False):
+        if not self._scene_logged:
             self.wind_origin = WIND_ORIGIN_OFFSET
-        v = np.asarray(wind, dtype=float) * WIND_SCALE_M_PER_M_S
+        wind = tuple(np.round(np.asarray(wind, dtype=float), 6))
+        if wind == self._wind:
+            return  # unchanged: Rerun keeps showing the last arrow
+        self._wind = wind
+        v = np.asarray(wind) * WIND_SCALE_M_PER_M_S
         self.rec.log("world/wind", rr.Arrows3D(origins=[self.wind_origin], vectors=[v],
                                                colors=[[80, 160, 255]], radii=0.0008))
 
     def log_stats(self, stats: dict):
+        """Scalars under stats/<key> at the current time; buffered and sent as columns every
+        STATS_BATCH frames (a log call per key and frame costs more than the rest of it)."""
+        t, step = self._time
         for key, value in stats.items():
             try:
                 value = float(value)
             except (TypeError, ValueError):
                 continue
             if np.isfinite(value):
-                self.rec.log(f"stats/{key}", rr.Scalars(value))
+                self._stats.setdefault(key, []).append((t, step, value))
+        self._stats_rows += 1
+        if self._stats_rows >= self.STATS_BATCH:
+            self.flush_stats()
+
+    def flush_stats(self):
+        for key, rows in self._stats.items():
+            if not rows:
+                continue
+            t, step, value = zip(*rows)
+            self.rec.send_columns(f"stats/{key}",
+                                  indexes=[rr.TimeColumn("sim_time", duration=t),
+                                           rr.TimeColumn("step", sequence=step)],
+                                  columns=rr.Scalars.columns(scalars=value))
+            rows.clear()
+        self._stats_rows = 0
 
     # ------------------------------------------------------------------ Simulation API
     def on_frame(self, sim):
@@ -159,7 +188,7 @@ class RerunSink:
         for name, body in sim.bodies.items():
             self.log_solid_pose(name, body.position, body.orientation)
         self.log_wind(sim.wind)
-        stats = sim.statistics()
+        stats = frame_statistics(sim)
         wall, steps = sim.loop_wall_s, sim.steps
         if self._last_wall is not None and steps > self._last_wall[1]:
             last_wall, last_steps = self._last_wall
@@ -173,6 +202,7 @@ class RerunSink:
             return
         signals.begin_closing()
         self.closed = True
+        self.flush_stats()
         self.rec.flush(timeout_sec=10.0)
         self.rec.disconnect()  # ends the file sink: writes the .rrd footer
 
