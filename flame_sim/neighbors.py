@@ -6,9 +6,14 @@ no domain is declared and a flame may drift anywhere. Particles are counting-sor
 fixed-width neighbour list is filled (`fill_neighbor_lists`). Different cells that share a
 bucket are told apart by the stored cell coordinates, so no pair is visited twice.
 
-The hash is row-coherent: hash(ix, iy, iz) = hash(iy, iz) + ix, so the three cells of a row
-that a particle's neighbourhood touches are three consecutive buckets, scanned as one range
-(9 ranges per particle instead of 27 scattered lookups).
+The bucket of a cell is its linear index over the cloud's current bounding box of cells,
+modulo the table size: key = (ix - ox) + sx (iy - oy) + sx sy (iz - oz), with strides sx, sy
+powers of two just above the box's extents. For a compact cloud this is collision-free and
+lexicographic, so the particles of neighbouring rows sit close in memory; for clusters far apart
+the keys wrap around and merely collide (told apart by the cell check). Either way the three
+cells of a row that a neighbourhood touches are three consecutive buckets, scanned as one range
+(9 ranges per particle instead of 27 scattered lookups). The `layout` array carries
+[mask, ox, oy, oz, sx, sx*sy] from the sort to the searches.
 """
 import numpy as np
 from numba import njit, prange
@@ -25,14 +30,22 @@ def table_size_for(n: int) -> int:
     return size
 
 
-@njit(inline="always", cache=True)
-def row_hash(iy, iz, mask):
-    return ((iy * 19349663) ^ (iz * 83492791)) & mask
+_MAX_STRIDE = 1 << 10  # beyond a box this wide (in cells), keys wrap: correct, less local
 
 
 @njit(inline="always", cache=True)
-def cell_hash(ix, iy, iz, mask):
-    return (row_hash(iy, iz, mask) + ix) & mask
+def cell_hash(ix, iy, iz, layout):
+    """Bucket of cell (ix, iy, iz) under `layout` (see the module docstring)."""
+    return ((ix - layout[1]) + (iy - layout[2]) * layout[4]
+            + (iz - layout[3]) * layout[5]) & layout[0]
+
+
+@njit(inline="always", cache=True)
+def _stride(extent):
+    s = 1
+    while s < extent + 3 and s < _MAX_STRIDE:
+        s *= 2
+    return s
 
 
 @njit(cache=True)
@@ -40,17 +53,18 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
     """Counting sort of particles 0..n-1 by hashed cell (Green 2008).
 
     Writes per particle its integer cell (in the new order, into `cell`), the bucket offsets
-    `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the hash mask M-1
-    (M, a power of two of at least 2n, follows the particle count, not the capacity).
-    tmp_cell (n,3) and fill (M)
-    are scratch buffers, passed in so that a step allocates nothing.
+    `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the layout array
+    the searches need (M, a power of two of at least 2n, follows the particle count, not the
+    capacity). tmp_cell (n,3) and fill (M) are scratch buffers, so a step allocates nothing
+    but the 6-element layout.
     """
     m = 64
     while m < 2 * n:
         m *= 2
-    mask = m - 1
     for b in range(m + 1):
         bucket_start[b] = 0
+    lo = np.full(3, _CELL_LIMIT, dtype=np.int64)
+    hi = np.full(3, -_CELL_LIMIT, dtype=np.int64)
     for i in range(n):
         for k in range(3):
             c = np.floor(x[i, k] * inv_cell)
@@ -60,7 +74,19 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
             elif c < -_CELL_LIMIT:
                 c = -_CELL_LIMIT
             tmp_cell[i, k] = np.int64(c)
-        b = cell_hash(tmp_cell[i, 0], tmp_cell[i, 1], tmp_cell[i, 2], mask)
+            lo[k] = min(lo[k], tmp_cell[i, k])
+            hi[k] = max(hi[k], tmp_cell[i, k])
+    layout = np.empty(6, dtype=np.int64)
+    layout[0] = m - 1
+    for k in range(3):
+        # one empty cell of margin below the box, so that ix - 1 never goes below the origin
+        layout[1 + k] = lo[k] - 1 if n > 0 else 0
+    sx = _stride(hi[0] - lo[0]) if n > 0 else 1
+    sy = _stride(hi[1] - lo[1]) if n > 0 else 1
+    layout[4] = sx
+    layout[5] = sx * sy
+    for i in range(n):
+        b = cell_hash(tmp_cell[i, 0], tmp_cell[i, 1], tmp_cell[i, 2], layout)
         bucket_of[i] = b
         bucket_start[b + 1] += 1
     for b in range(m):
@@ -77,7 +103,7 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
         cell[k, 0] = tmp_cell[i, 0]
         cell[k, 1] = tmp_cell[i, 1]
         cell[k, 2] = tmp_cell[i, 2]
-    return mask
+    return layout
 
 
 @njit(cache=True)
@@ -89,22 +115,23 @@ def permute_rows(a, order, n, scratch):
 
 
 @njit(cache=True)
-def fill_neighbor_lists(x, n, h, cell, bucket_start, mask, nbr, nbr_count):
+def fill_neighbor_lists(x, n, h, cell, bucket_start, layout, nbr, nbr_count):
     """For each particle the indices j (j = i included) with |x_i - x_j| < h.
 
     nbr is (capacity, K); a particle with more than K neighbours keeps the first K and
     nbr_count holds its true count, so the caller can widen K and run again.
     """
-    fill_neighbor_lists_of(x, n, h, cell, bucket_start, mask, np.ones(0, np.int8), nbr,
+    fill_neighbor_lists_of(x, n, h, cell, bucket_start, layout, np.ones(0, np.int8), nbr,
                            nbr_count)
 
 
 @njit(parallel=True, cache=True)
-def fill_neighbor_lists_of(x, n, h, cell, bucket_start, mask, wanted, nbr, nbr_count):
+def fill_neighbor_lists_of(x, n, h, cell, bucket_start, layout, wanted, nbr, nbr_count):
     """As fill_neighbor_lists, for the particles with wanted[i] != 0 only (all if `wanted` is
     empty); the others get a count of 0. They are still found as neighbours of the rest."""
     h2 = h * h
     width = nbr.shape[1]
+    mask = layout[0]
     everyone = wanted.shape[0] == 0
     for i in prange(n):
         if not everyone and wanted[i] == 0:
@@ -121,7 +148,7 @@ def fill_neighbor_lists_of(x, n, h, cell, bucket_start, mask, wanted, nbr, nbr_c
             for dy in range(-1, 2):
                 oy = cy + dy
                 oz = cz + dz
-                first = (row_hash(oy, oz, mask) + cx - 1) & mask
+                first = cell_hash(cx - 1, oy, oz, layout)
                 # one range of three buckets, or three ranges where the table wraps around
                 pieces = 1 if first + 2 <= mask else 3
                 for piece in range(pieces):

@@ -94,8 +94,8 @@ def _drop_mutual_duplicates(pending, count, dedupe):
     if count == 0:
         return
     inv = 1.0 / dedupe
-    mask = sort_by_cell(pending.x, count, inv, pending.cell, pending.bucket_start,
-                        pending.order, pending.bucket_of, pending.scratch_cell, pending.fill)
+    layout = sort_by_cell(pending.x, count, inv, pending.cell, pending.bucket_start,
+                          pending.order, pending.bucket_of, pending.scratch_cell, pending.fill)
     dedupe2 = dedupe * dedupe
     for c in range(count):
         pending.accepted[c] = 1
@@ -107,7 +107,7 @@ def _drop_mutual_duplicates(pending, count, dedupe):
         for dz in range(-1, 2):
             for dy in range(-1, 2):
                 for dx in range(-1, 2):
-                    b = cell_hash(cx + dx, cy + dy, cz + dz, mask)
+                    b = cell_hash(cx + dx, cy + dy, cz + dz, layout)
                     for kk in range(pending.bucket_start[b], pending.bucket_start[b + 1]):
                         k = pending.order[kk]
                         if k >= c or pending.accepted[k] == 0:

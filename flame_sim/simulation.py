@@ -148,8 +148,8 @@ def integrate(x, v, acc, T, F, dTdt, dFdt, solid, n, c, dt):
 @njit(cache=True)
 def sort_particles(f, g, n, h):
     """Neighbour search, part 1 (paper 5.1): sort by virtual cell and permute every field."""
-    mask = sort_by_cell(f.x, n, 1.0 / h, g.cell, g.bucket_start, g.order, g.bucket_of,
-                        g.tmp_cell, g.fill)
+    layout = sort_by_cell(f.x, n, 1.0 / h, g.cell, g.bucket_start, g.order, g.bucket_of,
+                          g.tmp_cell, g.fill)
     o = g.order
     permute_rows(f.x, o, n, g.scratch3)
     permute_rows(f.v, o, n, g.scratch3)
@@ -164,7 +164,7 @@ def sort_particles(f, g, n, h):
     permute_rows(f.solid, o, n, g.scratch_i32)
     permute_rows(f.flame_nbr, o, n, g.scratch_i32)
     permute_rows(f.delete, o, n, g.scratch_i8)
-    return mask
+    return layout
 
 
 @njit(cache=True)
@@ -190,7 +190,7 @@ def apply_pending_resampling(f, pending, c, counters, capacity):
 
 
 @njit(cache=True)
-def flame_step_sph(f, g, c, counters, n, mask):
+def flame_step_sph(f, g, c, counters, n, layout):
     """The usual SPH part: neighbour lists, density, pressure, forces and diffusions.
     Returns False when a neighbour list overflowed and must be widened."""
     h = c[K_H]
@@ -198,7 +198,7 @@ def flame_step_sph(f, g, c, counters, n, mask):
     # not integrated); burning ones need theirs for the normals of resampling (5.2.1).
     for i in range(n):
         g.wanted[i] = f.solid[i] < 0 or is_flame(f.T[i], f.F[i], c[K_TIGNITE], c[K_FMIN])
-    fill_neighbor_lists_of(f.x, n, h, g.cell, g.bucket_start, mask, g.wanted, g.nbr,
+    fill_neighbor_lists_of(f.x, n, h, g.cell, g.bucket_start, layout, g.wanted, g.nbr,
                            g.nbr_count)
     width = g.nbr.shape[1]
     most = 0
@@ -235,8 +235,8 @@ def advance_steps(f, g, pending, c, counters, clock, t_end, max_steps):
             if not apply_pending_resampling(f, pending, c, counters, capacity):
                 return STATUS_NEED_CAPACITY
         n = counters[C_N]
-        mask = sort_particles(f, g, n, c[K_H])
-        if not flame_step_sph(f, g, c, counters, n, mask):
+        layout = sort_particles(f, g, n, c[K_H])
+        if not flame_step_sph(f, g, c, counters, n, layout):
             return STATUS_NEED_WIDTH
         vmax, amax, tmax, fmax = stability_maxima(f.v, f.acc, f.T, f.F, f.solid, n, c[K_TAMB],
                                                   c[K_BUO])
