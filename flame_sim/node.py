@@ -335,6 +335,7 @@ class FlameSimNode(Node):
         self.failed = False
         self._paused = False
         self._rebase = True
+        self._emit_now = False
         self._stats = {}
         self._pace = {"real_time_factor": 0.0, "step_time_ms": 0.0, "falling_behind": False,
                       "backlog_drops": 0, "chunk_steps": 1, "ready": False}
@@ -524,6 +525,7 @@ class FlameSimNode(Node):
         finally:
             self.sim_lock.release()
         self._rebase = True
+        self._emit_now = True
         self.mailbox.wake.set()
         response.success = True
         response.message = f"scene {self.scene.name!r} restarted at t = 0"
@@ -631,6 +633,9 @@ class FlameSimNode(Node):
             if self._paused:
                 with self.sim_lock:
                     self._apply_inputs()
+                    if self._emit_now:  # a reset while paused: show the new t = 0 state
+                        self._emit_now = False
+                        self._emit_frame()
                 self.mailbox.wake.wait(0.05)
                 self.mailbox.wake.clear()
                 self._rebase = True

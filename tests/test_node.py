@@ -324,9 +324,15 @@ def test_pause_and_resume(env):
     t0 = time.monotonic()
     time.sleep(1.5)
     assert all(c.t <= frozen for c in probe.clouds_since(t0)), "time went on while paused"
+    # a reset while paused shows the scene's new start at once, and time stays there
+    res = probe.call(env.reset, Trigger.Request())
+    assert res.success
+    probe.wait_for(lambda: probe.latest().t == 0.0, 10.0, "the t = 0 frame of the reset")
+    time.sleep(0.5)
+    assert probe.latest().t == 0.0
     res = probe.call(env.pause, SetBool.Request(data=False))
     assert res.success and "running" in res.message
-    probe.wait_sim_time(frozen + 0.05, timeout=20.0)
+    probe.wait_sim_time(0.05, timeout=20.0)
 
 
 def test_reset_restarts_the_scene(env):
