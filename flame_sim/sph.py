@@ -29,21 +29,22 @@ def pressure_state_equation(rho, rho0, stiffness, clamp_negative):
 
 
 @njit(inline="always", cache=True)
-def pressure_force_pair(m_j, p_i, p_j, rho_j, spiky_factor):
-    """f_i^p += -m_j (p_i + p_j) / (2 rho_j) grad W_spiky [Müller 2003, eq. 10]: scalar times r."""
-    return -m_j * (p_i + p_j) / (2.0 * rho_j) * spiky_factor
+def pressure_force_pair(vol_j, p_i, p_j, spiky_factor):
+    """f_i^p += -m_j (p_i + p_j) / (2 rho_j) grad W_spiky [Müller 2003, eq. 10]: scalar times r.
+    vol_j = m_j / rho_j (one division per pair, shared by every term)."""
+    return -0.5 * (p_i + p_j) * vol_j * spiky_factor
 
 
 @njit(inline="always", cache=True)
-def viscosity_force_pair(mu, m_j, rho_j, lapl):
+def viscosity_force_pair(mu, vol_j, lapl):
     """f_i^v += mu m_j (v_j - v_i) / rho_j lapl W_visc [Müller 2003, eq. 14]: scalar times dv."""
-    return mu * m_j / rho_j * lapl
+    return mu * vol_j * lapl
 
 
 @njit(inline="always", cache=True)
-def color_normal_pair(m_j, rho_j, grad_poly6):
+def color_normal_pair(vol_j, grad_poly6):
     """n_i += (m_j / rho_j) grad W_poly6 [Müller 2003, eq. 15]; points into the cloud."""
-    return m_j / rho_j * grad_poly6
+    return vol_j * grad_poly6
 
 
 @njit(parallel=True, cache=True)
@@ -118,26 +119,24 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
             r2 = x[i, 2] - x[j, 2]
             rr = r0 * r0 + r1 * r1 + r2 * r2
             r = math.sqrt(rr)
-            rho_j = rho[j]
-            g = color_normal_pair(mass, rho_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+            vol_j = mass / rho[j]
+            g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
             n0 += g * r0
             n1 += g * r1
             n2 += g * r2
             if not is_gas:
                 continue
             if r > r_min:
-                fp = pressure_force_pair(mass, p_i, p[j], rho_j,
-                                         grad_spiky_factor(r, h, c_grad_spiky))
+                fp = pressure_force_pair(vol_j, p_i, p[j], grad_spiky_factor(r, h, c_grad_spiky))
                 f0 += fp * r0
                 f1 += fp * r1
                 f2 += fp * r2
             lap = c_lapl * (h - r)
-            fv = viscosity_force_pair(mu, mass, rho_j, lap)
+            fv = viscosity_force_pair(mu, vol_j, lap)
             f0 += fv * (v[j, 0] - v[i, 0])
             f1 += fv * (v[j, 1] - v[i, 1])
             f2 += fv * (v[j, 2] - v[i, 2])
             w = laplacian_weight(r, h, c_lapl, c_grad_spiky, laplacian_kind)
-            vol_j = mass / rho_j
             dT += heat_diffusion_pair(k_h, vol_j, T_i, T[j], w)
             dF += fuel_diffusion_pair(k_f, vol_j, T_i, T[j], F_i, F[j], w)
         normal[i, 0] = n0
