@@ -279,12 +279,12 @@ def test_pacing_follows_the_real_time_factor(env):
     and the backlog is dropped instead of growing."""
     probe = env.probe
     try:
-        set_node_param(env, real_time_factor=0.2)
+        set_node_param(env, real_time_factor=0.1)
         time.sleep(0.5)
         t0 = time.monotonic()
         time.sleep(3.0)
         slow = probe.clouds_since(t0)
-        assert sim_rate(slow) == pytest.approx(0.2, rel=0.15), sim_rate(slow)
+        assert sim_rate(slow) == pytest.approx(0.1, rel=0.15), sim_rate(slow)
         set_node_param(env, real_time_factor=50.0)  # far beyond any machine here
         time.sleep(0.5)
         t0 = time.monotonic()
