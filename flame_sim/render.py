@@ -146,11 +146,8 @@ class FlameRenderer:
             dd = np.broadcast_to(y[:, None], cc.shape)
             np.minimum.at(depth, (rr * cam.width + cc)[ok], dd[ok])
         depth = depth.reshape(cam.height, cam.width)
-        hit = np.isfinite(depth)
-        shade = np.zeros_like(depth)
-        if hit.any():
-            near, far = depth[hit].min(), depth[hit].max()
-            shade[hit] = 1.0 - 0.5 * (depth[hit] - near) / max(far - near, 1e-9)
+        # a flat silhouette: shading each particle's disc would show the lattice as balls
+        shade = np.where(np.isfinite(depth), 1.0, 0.0)
         self._solid_cache = (np.array(solids_xyz, copy=True), (depth, shade))
         return depth, shade
 
@@ -200,6 +197,22 @@ def save_gif(frames_rgb8, path: str, fps: float):
                    duration=max(20, int(round(1000.0 / fps))), loop=0, optimize=False)
 
 
+def _framing_points(frames) -> np.ndarray:
+    """What the camera frames: the flame of every frame, and the solid particles just below
+    and beside it (the wick and the candle body, not all of a large burner plate)."""
+    flame = [f[0] for f in frames if len(f[0])]
+    if not flame:
+        solids = [f[2] for f in frames if len(f[2])]
+        return solids[-1] if solids else np.zeros((1, 3))
+    pts = np.concatenate(flame)
+    lo = np.percentile(pts, 0.5, axis=0)
+    hi = np.percentile(pts, 99.5, axis=0)
+    solids = np.asarray(frames[-1][2]).reshape(-1, 3)
+    near = ((solids[:, 0] > lo[0] - 0.005) & (solids[:, 0] < hi[0] + 0.005)
+            & (solids[:, 2] > lo[2] - 0.015) & (solids[:, 2] < hi[2]))
+    return np.concatenate([pts, solids[near]])
+
+
 def render_frames(frames, particle_spacing_m: float, t_ambient_k: float = 300.0,
                   width: int = 540, height: int = 720, blur: float = DEFAULT_BLUR,
                   camera: Camera | None = None):
@@ -207,9 +220,9 @@ def render_frames(frames, particle_spacing_m: float, t_ambient_k: float = 300.0,
     uint8 sRGB images."""
     frames = list(frames)
     if camera is None:
-        flame = [f[0] for f in frames if len(f[0])]
-        pts = np.concatenate(flame) if flame else np.zeros((1, 3))
-        camera = Camera.fit(pts, width, height)
+        # the margin holds a whole sprite beyond the outermost particle
+        camera = Camera.fit(_framing_points(frames), width, height,
+                            margin_m=max(0.01, 1.5 * SPRITE_SCALE * particle_spacing_m))
     renderer = FlameRenderer(camera, particle_spacing_m, t_ambient_k, blur)
     for xyz, temps, solids in frames:
         yield to_rgb8(renderer.render(xyz, temps, solids))

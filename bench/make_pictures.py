@@ -1,0 +1,58 @@
+"""The pictures of docs/images: one per scene of the paper, rendered as in its section 5.5.
+
+    .venv/bin/python bench/make_pictures.py [--out docs/images] [--only NAME ...]
+
+Each picture is the last frame of a plain `flame-sim run --scene S --duration D --render P`; the
+durations pick the moment the paper's figure shows (the plate in the flame, the wind blowing).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+# picture name -> (scene, simulated seconds, what it shows)
+PICTURES = {
+    "candle_forming": ("candle", 0.1, "paper fig. 6: the flame forming"),
+    "candle": ("candle", 3.0, "paper fig. 6: the steady flame"),
+    "burner": ("burner", 2.0, "a small burner"),
+    "passing_plate": ("passing_plate", 2.0, "paper fig. 7: a cold plate cuts through"),
+    "wind": ("wind", 2.8, "paper fig. 8: the wind bends the flame"),
+    "merge": ("merge", 3.0, "paper fig. 9: two flames merged into one"),
+}
+
+
+def command(name: str, out: Path) -> list:
+    scene, duration, _ = PICTURES[name]
+    return [str(Path(sys.executable).parent / "flame-sim"), "run", "--scene", scene,
+            "--duration", str(duration), "--render", str(out / f"{name}.png"), "--json"]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default=str(REPO / "docs" / "images"))
+    ap.add_argument("--only", nargs="*", choices=sorted(PICTURES))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, NUMBA_THREADING_LAYER="workqueue")
+    for name in a.only or PICTURES:
+        cmd = command(name, out)
+        res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
+        if res.returncode != 0:
+            print(f"{name}: failed: {res.stderr.strip()[-500:]}", file=sys.stderr)
+            return 1
+        stats = json.loads(res.stdout.strip().splitlines()[-1])
+        print(f"{name}: {' '.join(cmd[1:])}  -> {stats['flame_particles']} flame particles, "
+              f"flame {1e3 * stats['flame_height_m']:.1f} mm, peak "
+              f"{stats['max_temperature_k']:.0f} K", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
