@@ -38,9 +38,9 @@ def child_env(domain: int) -> dict:
 
 
 def start_node(domain: int, log_path: Path, params: dict | None = None,
-               module: str = "flame_sim.node") -> subprocess.Popen:
+               module: str = "flame_sim.node", ros_args=()) -> subprocess.Popen:
     """The node as a child process (fork+exec), stdout and stderr to log_path."""
-    args = [sys.executable, "-m", module, "--ros-args"]
+    args = [sys.executable, "-m", module, "--ros-args", *ros_args]
     for key, value in (params or {}).items():
         if isinstance(value, bool):
             value = "true" if value else "false"
@@ -91,10 +91,10 @@ class Cloud:
 class Probe:
     """An rclpy node in the test process, spun on a background thread."""
 
-    def __init__(self, domain: int, name: str = "probe"):
+    def __init__(self, domain: int, name: str = "probe", namespace: str | None = None):
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node(name, context=self.ctx)
+        self.node = rclpy.create_node(name, context=self.ctx, namespace=namespace)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
         self.lock = threading.Lock()

@@ -344,16 +344,33 @@ def test_reset_restarts_the_scene(env):
     assert later.finite()
 
 
-def test_sigterm_and_bad_scene(tmp_path):
-    """A second node, stopped by SIGTERM, exits 0; a scene it cannot load exits 2, named."""
+def test_start_up_values_namespace_and_sigterm(tmp_path):
+    """Bad start-up values exit 2 with the reason; config_file and -p values reach the engine;
+    a namespace applies to the relative names; SIGTERM exits 0."""
     domain = domain_id(37)
     bad = start_node(domain, tmp_path / "bad.log", {"scene": "no_such_scene"})
     assert bad.wait(60) == 2
     assert "no_such_scene" in (tmp_path / "bad.log").read_text()
-    proc = start_node(domain, tmp_path / "term.log", {"publish_rate_hz": 10.0})
-    probe = Probe(domain, "probe_term")
+    bad = start_node(domain, tmp_path / "bad2.log", {"sound_speed_m_s": 1e9})
+    assert bad.wait(60) == 2
+    assert "sound_speed_m_s" in (tmp_path / "bad2.log").read_text()
+    config = tmp_path / "config.yaml"
+    config.write_text("parameters:\n  cfl_number: 0.2\n")
+    proc = start_node(domain, tmp_path / "term.log",
+                      {"publish_rate_hz": 10.0, "config_file": str(config),
+                       "sound_speed_m_s": 20.0}, ros_args=["-r", "__ns:=/robot1"])
+    probe = Probe(domain, "probe_term", namespace="/robot1")
     try:
-        probe.wait_first_cloud(proc)
+        probe.wait_first_cloud(proc)  # its "flame/points" is /robot1/flame/points
+        get = probe.node.create_client(GetParameters, "/robot1/flame_sim/get_parameters")
+        res = probe.call(get, GetParameters.Request(names=["cfl_number", "sound_speed_m_s",
+                                                           "scene"]))
+        assert [parameter_value_to_python(v) for v in res.values] == [0.2, 20.0, "candle"]
+        # the engine got both: its acoustic dt is at most C h / c = 0.2 * 6 mm / (20 m/s)
+        diag = probe.wait_for(lambda: probe.diagnostics and float(
+            probe.diagnostics[-1]["flame_sim: simulation"].get("dt_s", 0)) > 0 and
+            probe.diagnostics[-1]["flame_sim: simulation"], 30.0, "a dt in /diagnostics")
+        assert float(diag["dt_s"]) <= 0.2 * 0.006 / 20.0 * 1.001
         assert stop(proc, signal.SIGTERM) == 0
         assert "shutting down" in (tmp_path / "term.log").read_text()
     finally:
