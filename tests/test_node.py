@@ -15,6 +15,8 @@ from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import (DescribeParameters, GetParameters, SetParameters,
                                 SetParametersAtomically)
 from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import PointCloud2
 from std_srvs.srv import SetBool, Trigger
 
 import msg_adapters as ma
@@ -87,9 +89,16 @@ def get_param(env, name):
 
 
 def test_points_layout_frame_stamps_and_rate(env):
+    # a best-effort "sensor data" subscriber (RViz's other profile) is matched as well
+    best_effort = []
+    sub = env.probe.node.create_subscription(PointCloud2, "flame/points",
+                                             lambda m: best_effort.append(m.width),
+                                             qos_profile_sensor_data)
     t0 = time.monotonic()
     time.sleep(3.0)
     clouds = env.probe.clouds_since(t0)
+    env.probe.node.destroy_subscription(sub)
+    assert len(best_effort) > 10
     assert len(clouds) > 10
     c = clouds[-1]
     assert c.fields == [("x", 0, 7, 1), ("y", 4, 7, 1), ("z", 8, 7, 1),
