@@ -658,15 +658,15 @@ class FlameSimNode(Node):
                     chunk_steps = int(min(MAX_CHUNK_STEPS, max(1, CHUNK_WALL_S / step_wall)))
             if self._rebase or self._paused:
                 continue
-            # ahead of the wall clock: wait for the frame time (inputs wake us to apply them)
-            while not self._stop.is_set() and not self._rebase:
+            # ahead of the wall clock: wait for the frame time. Inputs stay in the mailbox
+            # until the next chunk: two poses applied at one simulation time would make the
+            # second a teleport (no time between them), and the solid would lose its velocity.
+            while not self._stop.is_set() and not self._rebase and not self._paused:
                 delay = next_frame_wall - time.monotonic()
                 if delay <= 0:
                     break
                 if self.mailbox.wake.wait(min(delay, 0.02)):
                     self.mailbox.wake.clear()
-                    with self.sim_lock:
-                        self._apply_inputs()
             if self._rebase:
                 continue
             now = time.monotonic()
