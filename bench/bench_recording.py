@@ -80,6 +80,27 @@ def run_once(config: str, duration: float, workdir: Path, seed: int = 0) -> dict
     return row
 
 
+def per_frame_costs(workdir: Path, calls: int = 200) -> dict:
+    """Milliseconds per on_frame of each sink on one steady candle state (same frame over and
+    over: the statistics cache is cleared so each call pays for it, as the first sink does)."""
+    from flame_sim import recording
+    from flame_sim.recording.rerun_sink import RerunSink
+    sim = Simulation(load_scene(DEFAULT_SCENE))
+    sim.advance(0.5)
+    sinks = {"mcap": recording.SimMcapSink(workdir / "frame.mcap", sim),
+             "rerun": RerunSink.from_target(str(workdir / "frame.rrd"))}
+    out = {"flame_particles": int(sim.flame_mask().sum())}
+    for name, sink in sinks.items():
+        sink.on_frame(sim)
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            recording._stats_cache[0] = None
+            sink.on_frame(sim)
+        out[f"{name}_ms_per_frame"] = 1e3 * (time.perf_counter() - t0) / calls
+        sink.close()
+    return out
+
+
 def write_csv(path: Path, rows):
     keys = []
     for r in rows:
@@ -115,6 +136,8 @@ def main(argv=None) -> int:
                 print(f"{config:>6} rep {rep}: loop {row['loop_wall_s']:.2f} s, record "
                       f"{row['record_wall_s']:.3f} s, close {row['close_wall_s']:.3f} s, "
                       f"overhead {100 * row['overhead_fraction']:.2f} %", flush=True)
+        costs = per_frame_costs(Path(tmp))
+    print(f"per frame: {costs}", flush=True)
     write_csv(out / "recording.csv", rows)
     both = [r for r in rows if r["config"] == "both"]
     none = [r for r in rows if r["config"] == "none"]
@@ -133,6 +156,8 @@ def main(argv=None) -> int:
         "real_time_factor_without": min(r["real_time_factor_loop"] for r in none),
         "mcap_bytes_per_sim_s": both[0].get("mcap_bytes", 0) / duration,
         "rrd_bytes_per_sim_s": both[0].get("rrd_bytes", 0) / duration,
+        "per_frame": costs,
+        "load_average_1min": os.getloadavg()[0],
         "limit": LIMIT, "pass": worst <= LIMIT,
         "command": "python bench/bench_recording.py " + " ".join(argv or sys.argv[1:]),
     }
