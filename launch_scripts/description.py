@@ -92,7 +92,7 @@ LAUNCHES = {
     "wind": LaunchSpec(
         "wind", "paper fig. 8: a side wind that rises, holds and falls, from wind_gust",
         _sim_arguments("wind", "true") + (
-            Argument("gust_peak_m_s", "1.5", "wind speed while the gust holds"),
+            Argument("gust_peak_m_s", "2.5", "wind speed while the gust holds (the wind scene's)"),
             Argument("gust_period_s", "0.0", "repeat the gust this often (0 = once)"),
         ),
         (_sim_node(),

@@ -37,7 +37,7 @@ def gust_speed(t: float, peak: float, start: float, rise: float, hold: float, fa
 class WindGust(DriverNode):
     def __init__(self):
         super().__init__("wind_gust")
-        for name, default in (("direction", [1.0, 0.0, 0.0]), ("peak_m_s", 1.5),
+        for name, default in (("direction", [1.0, 0.0, 0.0]), ("peak_m_s", 2.5),
                               ("start_s", 1.5), ("rise_s", 0.2), ("hold_s", 1.3),
                               ("fall_s", 0.2), ("period_s", 0.0)):
             self.declare_parameter(name, default)
