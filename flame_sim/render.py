@@ -238,6 +238,16 @@ class RenderSink:
 
     def __init__(self, png_path: str | None, gif_path: str | None, particle_spacing_m: float,
                  t_ambient_k: float = 300.0, frame_rate_hz: float = 30.0):
+        import os
+        for path, suffixes in ((png_path, (".png",)), (gif_path, (".gif",))):
+            # refuse now, not after the whole run
+            if path is None:
+                continue
+            if not str(path).lower().endswith(suffixes):
+                raise ValueError(f"render: {path!r} must end in {suffixes[0]}")
+            parent = os.path.dirname(os.path.abspath(path))
+            if not os.path.isdir(parent):
+                raise ValueError(f"render: directory {parent!r} does not exist")
         self.png_path = png_path
         self.gif_path = gif_path
         self.spacing = particle_spacing_m

@@ -212,6 +212,19 @@ def test_rosbag2_directory_with_metadata(tmp_path):
     assert xs == [0, 1, 2, 3, 4]
 
 
+@pytest.mark.parametrize("args, expect", [
+    (["--rerun", "out.txt"], "rerun: target must be"),
+    (["--rerun", "/no/such/dir/out.rrd"], "does not exist"),
+    (["--mcap", "/no/such/dir/out.mcap"], "does not exist"),
+    (["--render", "/no/such/dir/out.png"], "does not exist"),
+    (["--render", "out.jpg"], "must end in .png"),
+], ids=["rerun-target", "rerun-dir", "mcap-dir", "render-dir", "render-suffix"])
+def test_bad_recording_targets_are_refused_before_the_run(args, expect):
+    out = flame_sim_run("--duration", "0.1", *args, timeout=120)
+    assert out.returncode == 2 and expect in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+
+
 @pytest.mark.skipif(RERUN is None, reason="no rerun CLI")
 def test_rerun_cli_checks_both_files(recorded):
     mcap, rrd, _ = recorded

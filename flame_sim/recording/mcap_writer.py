@@ -42,9 +42,11 @@ class McapRecorder:
         self.bag_dir = None
         if path.suffix != ".mcap":
             self.bag_dir = path
-            path.mkdir(parents=True, exist_ok=True)
+            if not path.parent.is_dir():
+                raise ValueError(f"mcap: directory {str(path.parent)!r} does not exist")
+            path.mkdir(exist_ok=True)
             path = path / f"{path.name}_0.mcap"
-        elif path.parent and not path.parent.exists():
+        elif not path.parent.is_dir():
             raise ValueError(f"mcap: directory {str(path.parent)!r} does not exist")
         self.path = path
         self.compression = compression

@@ -8,6 +8,8 @@ an MCAP recording as well as from a live Simulation.
 """
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -86,6 +88,9 @@ class RerunSink:
         elif target.startswith(_GRPC_PREFIXES):
             rec.connect_grpc(target, default_blueprint=blueprint)
         elif target.endswith(".rrd"):
+            parent = os.path.dirname(os.path.abspath(target))
+            if not os.path.isdir(parent):
+                raise ValueError(f"rerun: directory {parent!r} does not exist")
             rec.save(target, default_blueprint=blueprint)
         else:
             raise ValueError(f"rerun: target must be 'spawn', a gRPC URL or a path ending in "
