@@ -66,19 +66,25 @@ def _clusters(x, link):
     d2 = ((x[:, None] - x[None]) ** 2).sum(-1)
     for a, b in zip(*np.nonzero(np.triu(d2 < link * link, 1))):
         parent[find(a)] = find(b)
-    return len({find(a) for a in range(len(x))})
+    sizes = np.unique([find(a) for a in range(len(x))], return_counts=True)[1]
+    return int((sizes >= 3).sum())  # single stray particles are not a flame
 
 
 def test_two_flames_merge_into_one():
     sim = Simulation(load_scene("merge"))
     link = sim.params.support_radius_m
-    sim.advance(0.05)
+    sim.advance(0.04)
     x, _, _ = sim.flame_particles()
-    assert _clusters(x, link) == 2 and x[:, 0].min() < -0.01 < 0.01 < x[:, 0].max()
-    sim.advance(0.95)
-    x, _, _ = sim.flame_particles()
-    assert _clusters(x, link) == 1
-    assert np.abs(x[:, 0]).min() < 0.003  # the gap between the wicks burns too
+    # two separate flames, one over each wick, hardly anything burning in the gap
+    assert _clusters(x, link) == 2
+    assert (x[:, 0] < -0.005).sum() > 5 and (x[:, 0] > 0.005).sum() > 5
+    assert (np.abs(x[:, 0]) < 0.004).mean() < 0.05
+    merged = []
+    while sim.time < 1.0 - 1e-9:
+        sim.advance(0.1)
+        x, _, _ = sim.flame_particles()
+        merged.append(_clusters(x, link) == 1 and (np.abs(x[:, 0]) < 0.004).mean() > 0.05)
+    assert np.mean(merged) > 0.8  # one flame, burning across the gap, nearly all the time
 
 
 def test_burner_is_burner_sized():

@@ -1,18 +1,23 @@
 name: merge
 description: >
-  Two candles side by side (paper fig. 9): their flames lean together and merge smoothly into
-  one larger flame.
+  A two-wick candle (paper fig. 9): the wicks stand 20 mm apart on one wax block; their two
+  flames lean together and merge smoothly into one wider flame within about 0.1 s.
 duration_s: 3.0
 solids:
   - name: wick_left
     shape: cylinder
     size: [0.003, 0.006]
-    position: [-0.012, 0.0, 0.003]
+    position: [-0.010, 0.0, 0.003]
     temperature_k: 1500.0
     fuel: 1.0
   - name: wick_right
     shape: cylinder
     size: [0.003, 0.006]
-    position: [0.012, 0.0, 0.003]
+    position: [0.010, 0.0, 0.003]
     temperature_k: 1500.0
     fuel: 1.0
+  - name: wax
+    shape: box
+    size: [0.040, 0.020, 0.006]
+    position: [0.0, 0.0, -0.0045]
+    temperature_k: 330.0
