@@ -327,3 +327,35 @@ def test_hard_kill_leaves_readable_chunks(tmp_path):
         except Exception:
             pass  # the torn tail
     assert messages >= 6  # at least one frame of every topic came out of the flushed chunks
+
+
+@pytest.mark.skipif(RERUN is None, reason="no rerun CLI")
+def test_rerun_connect_streams_to_a_running_viewer_server(tmp_path):
+    import socket
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    saved = tmp_path / "received.rrd"
+    # a headless Rerun server that writes what it receives (stands in for a viewer)
+    server = subprocess.Popen([RERUN, "--port", str(port), "--save", str(saved)],
+                              env=run_env(), stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(2.0)
+        out = flame_sim_run("--duration", "0.3", "--rerun-connect",
+                            f"rerun+http://127.0.0.1:{port}/proxy", "--json", timeout=240)
+        assert out.returncode == 0, out.stderr
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline:
+            try:
+                entities = rrd_contents(saved)[0]
+            except Exception:  # not written yet, or a torn last message
+                entities = {}
+            if "/stats/particles" in entities:
+                break
+            time.sleep(0.5)
+    finally:
+        server.terminate()  # (the server's own file then lacks a footer: read as a stream)
+        server.wait(20)
+    assert {"/world/flame", "/world/solids/wick", "/world/wind", "/stats/particles"} <= set(
+        entities)
