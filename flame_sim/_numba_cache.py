@@ -16,24 +16,35 @@ _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resamplin
              "simulation.py", "particles.py")
 
 
+def _cache_dirs():
+    """(directories numba may cache this package in, the stamp file). Beside the sources, or
+    under NUMBA_CACHE_DIR in a folder named after the package (numba 0.68: flame_sim_<hash>)."""
+    root = os.environ.get("NUMBA_CACHE_DIR")
+    if not root:
+        cache = _PACKAGE / "__pycache__"
+        return [cache], cache / _STAMP
+    root = Path(root)
+    tag = hashlib.sha1(str(_PACKAGE).encode()).hexdigest()[:12]
+    dirs = list(root.glob(_PACKAGE.name + "_*")) + [root / str(_PACKAGE).lstrip(os.sep)]
+    return dirs, root / f"{_PACKAGE.name}_{tag}_{_STAMP}"
+
+
 def ensure_consistent_cache():
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return  # a user-chosen cache location is the user's to manage
     digest = hashlib.sha256()
     for name in _COMPILED:
         digest.update(name.encode())
         digest.update((_PACKAGE / name).read_bytes())
-    cache = _PACKAGE / "__pycache__"
-    stamp = cache / _STAMP
+    dirs, stamp = _cache_dirs()
     try:
         if stamp.read_text() == digest.hexdigest():
             return
     except OSError:
         pass
     try:
-        cache.mkdir(exist_ok=True)
-        for entry in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
-            entry.unlink(missing_ok=True)
+        for cache in dirs:
+            for entry in list(cache.glob("*.nbi")) + list(cache.glob("*.nbc")):
+                entry.unlink(missing_ok=True)
+        stamp.parent.mkdir(parents=True, exist_ok=True)
         stamp.write_text(digest.hexdigest())
     except OSError:
         pass  # a read-only install: numba then falls back to compiling in memory

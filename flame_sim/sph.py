@@ -47,6 +47,14 @@ def color_normal_pair(vol_j, grad_poly6):
     return vol_j * grad_poly6
 
 
+@njit(inline="always", cache=True)
+def coincident_pair_axis(i, j):
+    """An axis (0, 1, 2) shared by the pair and a sign that flips between (i, j) and (j, i)."""
+    lo = min(i, j)
+    hi = max(i, j)
+    return (lo * 7 + hi * 13) % 3, (1.0 if i < j else -1.0)
+
+
 @njit(parallel=True, cache=True)
 def density_pass(x, T, F, solid, n, nbr, nbr_count, mass, h, c_poly6, rho0,
                  t_ignite, f_min, rho, flame_nbr_count):
@@ -131,6 +139,18 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
                 f0 += fp * r0
                 f1 += fp * r1
                 f2 += fp * r2
+            else:
+                # Coincident particles have no direction to push apart along: give each pair a
+                # fixed axis, with opposite signs for i and j (momentum still balances).
+                axis, sign = coincident_pair_axis(i, j)
+                fp = pressure_force_pair(vol_j, p_i, p[j],
+                                         grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                if axis == 0:
+                    f0 += fp * sign
+                elif axis == 1:
+                    f1 += fp * sign
+                else:
+                    f2 += fp * sign
             lap = c_lapl * (h - r)
             fv = viscosity_force_pair(mu, vol_j, lap)
             f0 += fv * (v[j, 0] - v[i, 0])

@@ -77,3 +77,27 @@ def test_gas_at_rest_stays_at_rest():
     # only the seed's 1 % jitter relaxes: mm/s, against the ~1 m/s of a flame's gas
     assert v.max() < 5e-3
     assert np.abs(np.sort(sim.fields.x[:sim.n], axis=0) - np.sort(x0, axis=0)).max() < 3e-4
+
+
+def test_coincident_particles_are_pushed_apart_and_momentum_balances():
+    x = np.zeros((20, 3))
+    v = np.zeros((20, 3))
+    T = np.full(20, 300.0)
+    F = np.zeros(20)
+    m = lattice_mass(ModelParameters())
+    out = run_passes(x, v, T, F, m, 0.006, stiffness=16.0)
+    assert np.all(np.isfinite(out["acc"]))
+    assert np.abs(out["acc"]).max() > 0  # something pushes them apart
+    np.testing.assert_allclose((m * out["acc"]).sum(0), 0.0, atol=1e-12 * np.abs(out["acc"]).max())
+
+
+def test_particles_released_at_one_point_spread_and_stay_finite():
+    s = scene(dict(QUIET), gas_block={"center": [0, 0, 0], "size": [0.012] * 3})
+    sim = Simulation(s)
+    n = sim.n
+    sim.fields.x[:n] = 0.0
+    sim.advance(0.05)
+    x = sim.fields.x[:sim.n]
+    assert np.all(np.isfinite(x)) and np.all(np.isfinite(sim.fields.v[:sim.n]))
+    spread = np.sqrt(((x - x.mean(0)) ** 2).sum(1)).mean()
+    assert spread > 0.3 * sim.params.particle_spacing_m
