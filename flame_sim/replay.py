@@ -93,7 +93,9 @@ class Recording:
         """(channel, message) in log-time order."""
         from mcap.reader import make_reader
         with open(self.path, "rb") as fh:
-            for _, channel, message in make_reader(fh).iter_messages(log_time_order=True):
+            # CRCs checked: a damaged chunk is an error, not garbage sent to subscribers
+            reader = make_reader(fh, validate_crcs=True)
+            for _, channel, message in reader.iter_messages(log_time_order=True):
                 yield channel, message
 
     def scene(self) -> dict:
@@ -136,6 +138,10 @@ def main(args) -> int:
                                delay_s=delay)
     except RecordingError as exc:
         return _error(str(exc))
+    except Exception as exc:  # noqa: B902 - the CLI's boundary: a reason, not a traceback
+        # past the index: a chunk that fails its CRC or does not decompress (zstd, lz4 raise
+        # their own types), a message that does not decode
+        return _error(f"{args.file!r}: reading failed: {type(exc).__name__}: {exc}")
     except _Stopped as stop:
         return 128 + stop.signum
     except KeyboardInterrupt:
@@ -228,8 +234,10 @@ def to_rerun(recording: Recording, target: str) -> dict:
         color = (blackbody_rgb8(s["temperature_k"]) if hot
                  else np.array([150, 150, 160], np.uint8))
         solids.append((s["name"], s["shape"], s["size"], color))
-    classes = {cid: message_class(recording.type_name(c))
-               for cid, c in recording.channels.items()}
+    classes = {}
+    for cid, c in recording.channels.items():
+        if _drawn(c.topic):
+            classes[cid] = message_class(recording.type_name(c))
     sink = RerunSink.from_target(target)
     sink.log_scene(solids)
     step = 0
@@ -246,10 +254,16 @@ def to_rerun(recording: Recording, target: str) -> dict:
                 if channel is None:
                     break
                 batch, batch_time = [], message.log_time
-            batch.append((channel, message))
+            if channel.id in classes:  # topics Rerun does not draw are skipped
+                batch.append((channel, message))
     finally:
         sink.close()
     return {"rerun_target": target, "rerun_frames": sink.frames, "rerun_points": sink.points}
+
+
+def _drawn(topic: str) -> bool:
+    return (topic.endswith("flame/points") or topic == "/diagnostics" or topic.endswith("wind")
+            or (topic.startswith("/solids/") and topic.endswith("/pose")))
 
 
 def _with_sentinel(items):

@@ -164,8 +164,8 @@ def test_replay_into_rerun(tmp_path):
     assert "Cylinders3D:radii" in entities["/world/solids/wick"]  # shapes from the metadata
 
 
-@pytest.mark.parametrize("case", ["truncated", "foreign", "not_mcap", "missing", "rate",
-                                  "delay"])
+@pytest.mark.parametrize("case", ["truncated", "foreign", "not_mcap", "missing", "corrupt",
+                                  "rate", "delay"])
 def test_bad_input_is_a_clear_error_not_a_traceback(tmp_path, synthetic, case):
     data = synthetic.read_bytes()
     path = tmp_path / f"{case}.mcap"
@@ -188,6 +188,12 @@ def test_bad_input_is_a_clear_error_not_a_traceback(tmp_path, synthetic, case):
         expect = "not an MCAP file"
     elif case == "missing":
         expect = "no such file"
+    elif case == "corrupt":
+        damaged = bytearray(data)
+        mid = len(damaged) // 3
+        damaged[mid:mid + 64] = bytes(b ^ 0x5A for b in damaged[mid:mid + 64])
+        path.write_bytes(bytes(damaged))
+        expect = "error"
     elif case == "rate":
         args = [synthetic, "--rate", "0"]
         expect = "--rate"
