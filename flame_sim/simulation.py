@@ -364,8 +364,12 @@ class Simulation:
         if self.n_solid:  # no gas inside or on top of a solid
             solid_x = np.concatenate([posed_points(b.local, b.position, b.orientation)
                                       for b in self.bodies.values()])
-            d2 = ((pts[:, None, :] - solid_x[None, :, :]) ** 2).sum(-1).min(1)
-            pts = pts[d2 > (0.9 * d) ** 2]
+            keep = np.ones(len(pts), dtype=bool)
+            for start in range(0, len(pts), 2048):  # chunks bound the distance matrix
+                chunk = pts[start:start + 2048]
+                d2 = ((chunk[:, None, :] - solid_x[None, :, :]) ** 2).sum(-1).min(1)
+                keep[start:start + 2048] = d2 > (0.9 * d) ** 2
+            pts = pts[keep]
         return pts
 
     def _coefficients(self, p: ModelParameters) -> np.ndarray:
