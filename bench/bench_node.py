@@ -83,7 +83,10 @@ def run_source(points, rate, duration, log_path):
     signal.signal(signal.SIGINT, lambda *_: stop.set())
     period = 1.0 / rate
     k = 0
-    t_next = time.monotonic() + 2.0  # discovery first
+    deadline = time.monotonic() + 60.0
+    while pub.points_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)  # discovery first: frames nobody receives would not be latencies
+    t_next = time.monotonic() + 0.5
     t_end = t_next + duration
     while not stop.is_set() and time.monotonic() < t_end:
         delay = t_next - time.monotonic()
@@ -197,8 +200,9 @@ def bench_node(duration, domain, rate_hz=30.0):
     env["FLAME_SIM_LATENCY_LOG"] = log
     sub = Subscriber(domain)
     diags = []
-    sub.node.create_subscription(DiagnosticArray, "/diagnostics",
-                                 lambda m: diags.append(ma.diagnostics_to_dict(m)), 10)
+    sub.node.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.append((time.monotonic(), ma.diagnostics_to_dict(m))), 10)
     proc = subprocess.Popen([sys.executable, "-m", "flame_sim.node", "--ros-args", "-p",
                              f"publish_rate_hz:={rate_hz}"], env=env, cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -219,19 +223,23 @@ def bench_node(duration, domain, rate_hz=30.0):
     sub.close()
     lat, pub_part = join_latency(log, sub.recv)
     os.unlink(log)
-    last = [d["flame_sim: simulation"] for d in diags[-3:]]
+    # every /diagnostics of the measurement window (each is the last 2 s of wall time)
+    last = [d["flame_sim: simulation"] for t, d in diags if t >= t0 + 2.0]
     rtf_diag = [float(d["real_time_factor"]) for d in last]
+    behind = [d["falling_behind"] == "true" for d in last]
     points = int(np.median([w for _, w in sub.recv.values()]))
     return {
         "latency": latency_row("flame_sim node, candle", points, lat, pub_part, len(lat)),
         "rtf": {"scene": "candle", "publish_rate_hz": rate_hz, "requested_rtf": 1.0,
                 "achieved_rtf_diagnostics": float(np.mean(rtf_diag)) if rtf_diag else 0.0,
+                "achieved_rtf_diagnostics_min": min(rtf_diag) if rtf_diag else 0.0,
+                "achieved_rtf_diagnostics_max": max(rtf_diag) if rtf_diag else 0.0,
                 # simulated time per wall time, from the stamps and arrival times of the clouds
                 "achieved_rtf_from_stamps": (window[-1][1] - window[0][1])
                 / (window[-1][0] - window[0][0]) if len(window) > 1 else 0.0,
                 "clouds_per_s": frames / wall,
                 "step_time_ms": float(last[-1]["step_time_ms"]) if last else float("nan"),
-                "falling_behind": last[-1]["falling_behind"] if last else "",
+                "falling_behind_fraction": float(np.mean(behind)) if behind else float("nan"),
                 "service_rtt_ms_p50": percentile(rtts, 50),
                 "service_rtt_ms_p99": percentile(rtts, 99),
                 "service_rtt_ms_max": max(rtts)},
@@ -276,11 +284,13 @@ def main(argv=None):
     print("build", build, flush=True)
     lat_rows = [bench_latency_synthetic(n, 30.0, dur, domain) for n in (10_000, 100_000)]
     print("latency", lat_rows, flush=True)
-    node = bench_node(2 * dur, domain)
+    headless_before = headless_rtf(3.0)
+    node = bench_node(3 * dur, domain)
     lat_rows.append(node["latency"])
     write_csv(out / "node_latency.csv", lat_rows)
     rtf = node["rtf"]
-    rtf["headless_rtf_same_machine"] = headless_rtf(3.0)
+    rtf["headless_rtf_before"] = headless_before
+    rtf["headless_rtf_after"] = headless_rtf(3.0)
     write_csv(out / "node_rtf.csv", [rtf])
     print("rtf", rtf, flush=True)
     lines = [
@@ -304,11 +314,14 @@ def main(argv=None):
                      f"{r['build_publish_ms_p50']:.2f})")
     lines += [
         f"default scene (candle) at {rtf['publish_rate_hz']:g} Hz, real_time_factor 1 requested:",
-        f"  achieved real-time factor (diagnostics) {rtf['achieved_rtf_diagnostics']:.2f}, "
-        f"from stamps {rtf['achieved_rtf_from_stamps']:.2f}; headless flame-sim run on the "
-        f"same machine {rtf['headless_rtf_same_machine']:.2f}",
+        f"  achieved real-time factor (diagnostics, mean of the window) "
+        f"{rtf['achieved_rtf_diagnostics']:.2f} (2 s windows from "
+        f"{rtf['achieved_rtf_diagnostics_min']:.2f} to "
+        f"{rtf['achieved_rtf_diagnostics_max']:.2f}), "
+        f"from stamps {rtf['achieved_rtf_from_stamps']:.2f}; headless flame-sim run just before "
+        f"{rtf['headless_rtf_before']:.2f} and after {rtf['headless_rtf_after']:.2f}",
         f"  clouds received {rtf['clouds_per_s']:.1f}/s; step {rtf['step_time_ms']:.2f} ms; "
-        f"falling_behind={rtf['falling_behind']}",
+        f"falling_behind in {100 * rtf['falling_behind_fraction']:.0f} % of diagnostics",
         f"  ~/pause service round trip while simulating: p50 {rtf['service_rtt_ms_p50']:.2f} ms, "
         f"p99 {rtf['service_rtt_ms_p99']:.2f} ms, max {rtf['service_rtt_ms_max']:.2f} ms",
     ]
