@@ -8,8 +8,10 @@ arrays must grow, or after max_steps.
 from __future__ import annotations
 
 import math
+import os
 import time as _time
 
+import numba
 import numpy as np
 from numba import njit, prange
 
@@ -40,6 +42,13 @@ STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_NEED_WIDTH, STATUS_MAX_STEPS = range(4
 DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "reaction", "max_dt", "fixed",
              "end_of_interval")
 MAX_NEIGHBOR_WIDTH = 512
+# Below this many particles a step is too short to share between threads: the fork/join of
+# five parallel regions per step costs more than it saves (and far more on a loaded machine).
+PARALLEL_MIN_PARTICLES = int(os.environ.get("FLAME_SIM_PARALLEL_MIN", "5000"))
+
+
+def _threads_for(n: int) -> int:
+    return numba.config.NUMBA_NUM_THREADS if n >= PARALLEL_MIN_PARTICLES else 1
 
 
 @njit(parallel=True, cache=True)
@@ -519,6 +528,7 @@ class Simulation:
                 t_chunk = min(t_end, self.time + self.CONTROL_INTERVAL_S)
                 self._apply_controls(self.time, t_chunk)
             before = self.steps
+            numba.set_num_threads(_threads_for(self.n))
             status = advance_steps(self.fields, self.grid, self.pending, self.coeffs,
                                    self.counters, self.clock, t_chunk, budget)
             budget -= self.steps - before
