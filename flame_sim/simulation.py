@@ -278,6 +278,20 @@ def lattice_mass(params: ModelParameters) -> float:
     return params.rest_density_kg_m3 / w.sum()
 
 
+# Coefficient slots that are a ModelParameters field as it is (bools become 0/1).
+_COEFFICIENT_FIELDS = {
+    K_SPACING: "particle_spacing_m", K_RHO0: "rest_density_kg_m3", K_SOUND: "sound_speed_m_s",
+    K_CLAMP: "clamp_negative_pressure", K_TAMB: "ambient_temperature_k",
+    K_TIGNITE: "ignition_temperature_k", K_FMIN: "min_flame_fuel", K_BUO: "buoyancy_k_buo",
+    K_KH: "heat_diffusivity_k_h", K_KF: "fuel_diffusivity_k_f", K_KRS: "reaction_rate_k_rs",
+    K_KCF: "fuel_consumption_k_cf", K_KPT: "heat_production_k_pt",
+    K_NMIN: "min_neighbors", K_INTERVAL: "resample_interval_steps",
+    K_RESAMPLE: "resampling_enabled", K_TAU: "wind_relaxation_time_s", K_CFL: "cfl_number",
+    K_SAFETY: "dt_safety", K_DTMAX: "max_dt_s", K_DTFIXED: "fixed_dt_s",
+    K_LIMIT: "max_particles",
+}
+
+
 class Body:
     """A solid of the scene at run time: its particles' local coordinates and its pose."""
 
@@ -384,33 +398,13 @@ class Simulation:
     def _coefficients(self, p: ModelParameters) -> np.ndarray:
         c = np.zeros(K_COUNT)
         h = p.support_radius_m
+        for index, name in _COEFFICIENT_FIELDS.items():
+            c[index] = float(getattr(p, name))
         c[K_H] = h
-        c[K_SPACING] = p.particle_spacing_m
         c[K_MASS] = self.mass
-        c[K_RHO0] = p.rest_density_kg_m3
-        c[K_SOUND] = p.sound_speed_m_s
         c[K_STIFFNESS] = p.sound_speed_m_s ** 2
         c[K_MU] = p.kinematic_viscosity_m2_s * p.rest_density_kg_m3
-        c[K_CLAMP] = float(p.clamp_negative_pressure)
-        c[K_TAMB] = p.ambient_temperature_k
-        c[K_TIGNITE] = p.ignition_temperature_k
-        c[K_FMIN] = p.min_flame_fuel
-        c[K_BUO] = p.buoyancy_k_buo
-        c[K_KH] = p.heat_diffusivity_k_h
-        c[K_KF] = p.fuel_diffusivity_k_f
-        c[K_KRS] = p.reaction_rate_k_rs
-        c[K_KCF] = p.fuel_consumption_k_cf
-        c[K_KPT] = p.heat_production_k_pt
         c[K_LAPLACIAN] = LAPLACIAN_BROOKSHAW if p.laplacian == "brookshaw" else LAPLACIAN_MUELLER
-        c[K_NMIN] = p.min_neighbors
-        c[K_INTERVAL] = p.resample_interval_steps
-        c[K_RESAMPLE] = float(p.resampling_enabled)
-        c[K_TAU] = p.wind_relaxation_time_s
-        c[K_CFL] = p.cfl_number
-        c[K_SAFETY] = p.dt_safety
-        c[K_DTMAX] = p.max_dt_s
-        c[K_DTFIXED] = p.fixed_dt_s
-        c[K_LIMIT] = p.max_particles
         c[K_WX:K_WZ + 1] = self.wind if hasattr(self, "wind") else 0.0
         c[K_POLY6:K_LAPL_VISC + 1] = kernel_coefficients(h)
         return c
