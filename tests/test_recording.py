@@ -337,9 +337,10 @@ def test_rerun_connect_streams_to_a_running_viewer_server(tmp_path):
         port = s.getsockname()[1]
     saved = tmp_path / "received.rrd"
     # a headless Rerun server that writes what it receives (stands in for a viewer)
+    # (its own session: the `rerun` script runs the viewer binary as a child, stopped with it)
     server = subprocess.Popen([RERUN, "--port", str(port), "--save", str(saved)],
                               env=run_env(), stdout=subprocess.DEVNULL,
-                              stderr=subprocess.DEVNULL)
+                              stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         time.sleep(2.0)
         out = flame_sim_run("--duration", "0.3", "--rerun-connect",
@@ -355,7 +356,8 @@ def test_rerun_connect_streams_to_a_running_viewer_server(tmp_path):
                 break
             time.sleep(0.5)
     finally:
-        server.terminate()  # (the server's own file then lacks a footer: read as a stream)
+        # (the server's own file then lacks a footer: it is read as a stream)
+        os.killpg(server.pid, signal.SIGTERM)
         server.wait(20)
     assert {"/world/flame", "/world/solids/wick", "/world/wind", "/stats/particles"} <= set(
         entities)

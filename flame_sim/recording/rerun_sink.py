@@ -9,6 +9,7 @@ an MCAP recording as well as from a live Simulation.
 from __future__ import annotations
 
 import os
+import sys
 
 import numpy as np
 import rerun as rr
@@ -47,6 +48,15 @@ def default_blueprint() -> rrb.Blueprint:
         collapse_panels=True)
 
 
+def _viewer_on_path():
+    """rerun-sdk installs the viewer as `rerun` beside the Python executable; a venv used
+    without activating it does not have that directory on PATH, where spawn() looks."""
+    import shutil
+    bindir = os.path.dirname(sys.executable)
+    if shutil.which("rerun") is None and os.path.exists(os.path.join(bindir, "rerun")):
+        os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+
+
 def _shape_archetype(shape: str, size, color):
     size = np.asarray(size, dtype=float)
     if shape in ("box", "plate"):
@@ -68,6 +78,7 @@ class RerunSink:
         self.frames = 0
         self.points = 0
         self.closed = False
+        self.error = None
         self._scene_logged = False
         self._poses = {}
         self._wind = None
@@ -84,7 +95,11 @@ class RerunSink:
         rec = rr.RecordingStream(application_id, recording_id=recording_id)
         blueprint = default_blueprint()
         if target == "spawn":
-            rec.spawn(default_blueprint=blueprint)
+            _viewer_on_path()
+            try:
+                rec.spawn(default_blueprint=blueprint)
+            except RuntimeError as exc:  # no viewer binary: a reason, not a traceback
+                raise ValueError(f"rerun: cannot spawn a viewer: {str(exc).splitlines()[0]}")
         elif target.startswith(_GRPC_PREFIXES):
             rec.connect_grpc(target, default_blueprint=blueprint)
         elif target.endswith(".rrd"):
@@ -207,10 +222,20 @@ class RerunSink:
             return
         signals.begin_closing()
         self.closed = True
-        self.flush_stats()
-        self.rec.flush(timeout_sec=10.0)
-        self.rec.disconnect()  # ends the file sink: writes the .rrd footer
+        try:
+            self.flush_stats()
+            self.rec.flush(timeout_sec=10.0)
+        except RuntimeError as exc:
+            # a viewer that went away (or never came): the run itself is fine, so say so
+            # in the statistics and on stderr rather than fail at the very end
+            self.error = str(exc).splitlines()[0]
+            print(f"flame-sim: warning: rerun: {self.error}", file=sys.stderr)
+        finally:
+            self.rec.disconnect()  # ends the file sink: writes the .rrd footer
 
     def summary(self) -> dict:
-        return {"rerun_target": self.target, "rerun_frames": self.frames,
-                "rerun_points": self.points}
+        out = {"rerun_target": self.target, "rerun_frames": self.frames,
+               "rerun_points": self.points}
+        if self.error:
+            out["rerun_error"] = self.error
+        return out
