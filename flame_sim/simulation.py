@@ -228,12 +228,12 @@ def flame_step_sph(f, g, c, counters, n, layout):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance_steps(f, g, pending, c, counters, clock, t_end, max_steps):
     """Steps until clock reaches t_end exactly. Each step follows pseudo-code 1:
     resample if due (5.2) / SPH part / diffusions (4.5, 4.6) / buoyancy, T and F (4.4, 4.7) /
     integrate; the resampling of a due step is collected at its end and applied at the start
-    of the next. Returns a STATUS_* code."""
+    of the next. Returns a STATUS_* code. Releases the GIL: a node's callbacks run meanwhile."""
     capacity = f.x.shape[0]
     for _ in range(max_steps):
         remaining = t_end - clock[T_NOW]
