@@ -106,3 +106,12 @@ def test_a_seed_makes_a_run_deterministic(seed):
     assert runs[0][0] == runs[1][0]
     np.testing.assert_array_equal(runs[0][1], runs[1][1])
     np.testing.assert_array_equal(runs[0][2], runs[1][2])
+
+
+def test_float32_state_gives_the_same_flame_within_noise():
+    heights = {}
+    for precision in ("float64", "float32"):
+        rows = _series("candle", 1.6, precision=precision)
+        heights[precision] = np.median(_window(rows, 0.8, 1.6, 2))
+        assert rows[-1][-1].fields.x.dtype == np.dtype(precision)
+    assert heights["float32"] == pytest.approx(heights["float64"], rel=0.25)
