@@ -72,6 +72,9 @@ def read_rosbags(path):
     """[(topic, log_time, msgtype, decoded)] with rosbags, types taken from the file only."""
     out = []
     with AnyReader([Path(path)], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        # the channels' offered_qos_profiles parse as rosbag2 version-9 QoS
+        assert all(c.ext.offered_qos_profiles[0].durability.name == "VOLATILE"
+                   for c in reader.connections)
         for conn, stamp, raw in reader.messages():
             out.append((conn.topic, stamp, conn.msgtype, reader.deserialize(raw, conn.msgtype)))
     return out
@@ -207,6 +210,8 @@ def test_rosbag2_directory_with_metadata(tmp_path):
     assert (bag / "metadata.yaml").is_file() and (bag / "flame_bag_0.mcap").is_file()
     with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as reader:
         assert [c.topic for c in reader.connections] == ["/wind"]
+        qos = reader.connections[0].ext.offered_qos_profiles
+        assert len(qos) == 1 and qos[0].reliability.name == "RELIABLE" and qos[0].depth == 10
         assert reader.message_count == 5 and reader.duration == 4 * 10**8 + 1
         xs = [reader.deserialize(raw, c.msgtype).vector.x for c, _, raw in reader.messages()]
     assert xs == [0, 1, 2, 3, 4]

@@ -23,6 +23,19 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}
 
 
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}   # RMW_DURATION_INFINITE
+
+
+def offered_qos(depth: int = 10) -> list:
+    """The node's publisher QoS (reliable, volatile, keep-last) in rosbag2's version-9 form;
+    `ros2 bag play` offers it again when it republishes."""
+    return [{"history": "keep_last", "depth": int(depth), "reliability": "reliable",
+             "durability": "volatile", "deadline": dict(_INFINITE),
+             "lifespan": dict(_INFINITE), "liveliness": "automatic",
+             "liveliness_lease_duration": dict(_INFINITE),
+             "avoid_ros_namespace_conventions": False}]
+
+
 def resolve_topic(topic: str) -> str:
     """Recorded names are absolute, as rosbag2 records them; a relative name is taken as
     relative to the root namespace."""
@@ -82,8 +95,11 @@ class McapRecorder:
                 name=type_name, encoding="ros2msg",
                 data=full_definition(type_name).encode())
             self._schemas[type_name] = schema_id
-        channel_id = self._writer.register_channel(topic=topic, message_encoding="cdr",
-                                                   schema_id=schema_id)
+        import yaml
+        qos = yaml.safe_dump(offered_qos(), sort_keys=False)
+        channel_id = self._writer.register_channel(
+            topic=topic, message_encoding="cdr", schema_id=schema_id,
+            metadata={"offered_qos_profiles": qos})
         self._channels[topic] = (channel_id, type_name)
         self._counts[topic] = [0, 0]
         return channel_id
@@ -155,7 +171,7 @@ class McapRecorder:
         total = sum(c[0] for c in self._counts.values())
         topics = [{"topic_metadata": {"name": t, "type": self._channels[t][1],
                                       "serialization_format": "cdr",
-                                      "offered_qos_profiles": [],
+                                      "offered_qos_profiles": offered_qos(),
                                       "type_description_hash": ""},
                    "message_count": c[0]} for t, c in sorted(self._counts.items())]
         info = {"rosbag2_bagfile_information": {
