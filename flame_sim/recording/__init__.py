@@ -124,6 +124,9 @@ def open_sinks(args, sim) -> list:
     """The sinks `flame-sim run` asked for (--mcap, --rerun*, --render/--animation); closes the
     ones already open if a later one fails."""
     sinks = []
+    # handlers first: a signal while the later sinks open (importing rerun takes a while)
+    # must still close the file the first one has begun
+    signals.install(sinks)
     try:
         if getattr(args, "mcap", None):
             sinks.append(SimMcapSink(args.mcap, sim))
@@ -135,8 +138,8 @@ def open_sinks(args, sim) -> list:
             from flame_sim.render import RenderSink
             sinks.append(RenderSink.for_sim(sim, args.render, getattr(args, "animation", None)))
     except BaseException:
+        signals.begin_closing()
         for sink in sinks:
             sink.close()
         raise
-    signals.install(sinks)
     return sinks

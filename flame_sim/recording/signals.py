@@ -67,17 +67,19 @@ def begin_closing():
 
 def _close_all():
     begin_closing()
-    for sink in _state.sinks:
-        try:
-            sink.close()
-        except Exception:  # at exit nothing is left to report to; the others still close
-            pass
+    for group in _state.sinks:
+        for sink in group:
+            try:
+                sink.close()
+            except Exception:  # at exit nothing is left to report to; the others still close
+                pass
 
 
-def install(sinks):
-    """Route SIGINT/SIGTERM through the handler above and close `sinks` at exit (CLI only:
-    signal handlers can only be set from the main thread)."""
-    _state.sinks.extend(sinks)
+def install(sinks: list):
+    """Route SIGINT/SIGTERM through the handler above and close the sinks of the list `sinks`
+    at exit, including those appended to it later (CLI only: signal handlers can only be set
+    from the main thread)."""
+    _state.sinks.append(sinks)
     if _state.installed or not _in_main_thread():
         return
     _state.installed = True
