@@ -366,3 +366,20 @@ def test_rerun_connect_streams_to_a_running_viewer_server(tmp_path):
         server.wait(20)
     assert {"/world/flame", "/world/solids/wick", "/world/wind", "/stats/particles"} <= set(
         entities)
+
+
+def test_sigterm_while_the_sinks_open_still_closes_the_mcap(tmp_path):
+    mcap = tmp_path / "early.mcap"
+    proc = subprocess.Popen([str(BIN / "flame-sim"), "run", "--duration", "60", "--mcap",
+                             str(mcap), "--rerun", str(tmp_path / "early.rrd")], cwd=REPO,
+                            env=run_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while not mcap.exists() and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)  # Rerun is still being imported, or the kernels load
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "Traceback" not in err, err
+    with open(mcap, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert summary is not None  # complete, indexed (perhaps with no message yet)
