@@ -128,15 +128,21 @@ def open_sinks(args, sim) -> list:
     # must still close the file the first one has begun
     signals.install(sinks)
     try:
+        # each sink is built and listed in one critical section: a signal in between would
+        # leave a file open that no one closes
         if getattr(args, "mcap", None):
-            sinks.append(SimMcapSink(args.mcap, sim))
+            with signals.critical():
+                sinks.append(SimMcapSink(args.mcap, sim))
         target = _rerun_target(args)
         if target:
             from .rerun_sink import RerunSink
-            sinks.append(RerunSink.from_target(target))
+            with signals.critical():
+                sinks.append(RerunSink.from_target(target))
         if getattr(args, "render", None) or getattr(args, "animation", None):
             from flame_sim.render import RenderSink
-            sinks.append(RenderSink.for_sim(sim, args.render, getattr(args, "animation", None)))
+            with signals.critical():
+                sinks.append(RenderSink.for_sim(sim, args.render,
+                                                getattr(args, "animation", None)))
     except BaseException:
         signals.begin_closing()
         for sink in sinks:
