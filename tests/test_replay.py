@@ -189,8 +189,11 @@ def test_bad_input_is_a_clear_error_not_a_traceback(tmp_path, synthetic, case):
     elif case == "missing":
         expect = "no such file"
     elif case == "corrupt":
+        from mcap.reader import make_reader
+        with open(synthetic, "rb") as fh:
+            chunk = make_reader(fh).get_summary().chunk_indexes[0]
         damaged = bytearray(data)
-        mid = len(damaged) // 3
+        mid = chunk.chunk_start_offset + chunk.chunk_length // 2  # inside compressed data
         damaged[mid:mid + 64] = bytes(b ^ 0x5A for b in damaged[mid:mid + 64])
         path.write_bytes(bytes(damaged))
         expect = "error"
