@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import re
 import sys
 import threading
 import time
@@ -261,9 +262,12 @@ def to_rerun(recording: Recording, target: str) -> dict:
     return {"rerun_target": target, "rerun_frames": sink.frames, "rerun_points": sink.points}
 
 
+_SOLID_POSE = re.compile(r"/solids/([^/]+)/pose$")   # under any namespace
+
+
 def _drawn(topic: str) -> bool:
     return (topic.endswith("flame/points") or topic == "/diagnostics" or topic.endswith("wind")
-            or (topic.startswith("/solids/") and topic.endswith("/pose")))
+            or _SOLID_POSE.search(topic) is not None)
 
 
 def _with_sentinel(items):
@@ -282,9 +286,9 @@ def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
             rgb = blackbody_rgb8(cloud.temperature)
         sink.log_flame(cloud.positions, rgb, 0.5 * spacing)
         frames += 1
-    elif topic.startswith("/solids/") and topic.endswith("/pose"):
+    elif _SOLID_POSE.search(topic):
         position, quaternion = ma.pose_from_msg(msg)
-        sink.log_solid_pose(topic[len("/solids/"):-len("/pose")], position, quaternion)
+        sink.log_solid_pose(_SOLID_POSE.search(topic).group(1), position, quaternion)
     elif topic.endswith("wind") and hasattr(msg, "vector"):
         sink.log_wind([msg.vector.x, msg.vector.y, msg.vector.z])
     elif topic == "/diagnostics":
