@@ -130,7 +130,7 @@ def paper_counts(targets, warmup_s: float, measure_s: float):
     SI scales (a candle-sized flame), CFL-bounded steps, default parameters otherwise."""
     rows = []
     for target in targets:
-        for precision in ("float64", "float32"):
+        for precision in ("float64",) if target == 800 else ("float64", "float32"):
             spacing = PAPER_SPACINGS[target]
             sim = Simulation(load_scene("candle", overrides={
                 "particle_spacing_m": spacing, "precision": precision,
@@ -156,16 +156,16 @@ def paper_counts(targets, warmup_s: float, measure_s: float):
 def run(out: Path, quick: bool = False):
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    sizes = [500, 2000] if quick else [2500, 10000, 50000, 200000]
-    tp = throughput(sizes, 2e5 if quick else 4e6, 1 if quick else 3)
+    sizes = [300, 1000] if quick else [2500, 10000, 50000, 200000]
+    tp = throughput(sizes, 2e4 if quick else 4e6, 1 if quick else 3)
     files = [write_csv(out / "engine_speed_throughput.csv", tp)]
-    mem = memory(200 if quick else 10000, 100 if quick else 500)
+    mem = memory(40 if quick else 10000, 20 if quick else 500)
     files.append(write_csv(out / "engine_speed_memory.csv", mem))
     fs = first_step()
-    rtf = scene_rtf(0.1 if quick else None)
+    rtf = scene_rtf(0.02 if quick else None)
     files.append(write_csv(out / "engine_speed_scenes.csv", rtf))
-    pc = paper_counts([800] if quick else [2500, 5000], 0.1 if quick else 1.0,
-                      0.05 if quick else 0.5)
+    pc = paper_counts([800] if quick else [2500, 5000], 0.03 if quick else 1.0,
+                      0.02 if quick else 0.5)
     files.append(write_csv(out / "engine_speed_paper_counts.csv", pc))
     summary = {"machine": machine(), "load_avg_1min_at_end": os.getloadavg()[0], **fs}
     for kind in ("plain", "flame"):

@@ -1,0 +1,196 @@
+"""The engine's plain WCSPH step against SPlisHSPlasH's WCSPH (pysplishsplash 2.19 from PyPI)
+on the same dam-break block at about 2.5k, 10k and 50k fluid particles, on the same machine in
+one run: particle-steps per second and their ratio (issue 5, 'Against the peers').
+
+The engine has no gravity: the block is cold gas (T = 200 K below T_amb = 300 K) and the
+buoyancy term k_buo (T - T_amb) with k_buo = 0.098 gives g = 9.8 m/s^2 downward; a box solid is
+the tank. Heat diffusion, fuel and reaction are off, so what runs is plain WCSPH with the
+neighbour search. SPlisHSPlasH runs WCSPH (simulationMethod 0; the settings must be nested under
+"WCSPH" or they are ignored) with volume-map walls, in a child process: pysplishsplash 2.19
+segfaults on import on Debian 12 unless libGLdispatch.so.0 (libglvnd0) is LD_PRELOADed. The
+fluid starts well clear of the walls (half a spacing explodes on the first step). Counts are
+fluid particles; each side is timed over steps after a warm-up, excluding set-up.
+
+pysplishsplash is a bench-only dependency: installed here into the running interpreter's
+environment when missing, never by the product.
+
+Run: python bench/peers.py [--quick]   (or: flame-sim bench peers)
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import cli, pyplot, simulation, write_csv  # noqa: E402
+
+PEER_PIN = "pysplishsplash==2.19.0"
+GL_DISPATCH = ("/usr/lib/x86_64-linux-gnu/libGLdispatch.so.0", "/usr/lib64/libGLdispatch.so.0",
+               "/usr/lib/libGLdispatch.so.0")
+
+
+def peer_env():
+    env = dict(os.environ)
+    for path in GL_DISPATCH:
+        if os.path.exists(path):
+            env["LD_PRELOAD"] = path
+            break
+    return env
+
+
+def ensure_peer() -> str:
+    """'' when pysplishsplash imports (installing it if needed), else the reason."""
+    probe = [sys.executable, "-c", "import pysplishsplash"]
+    if subprocess.run(probe, env=peer_env(), capture_output=True).returncode == 0:
+        return ""
+    if os.environ.get("FLAME_SIM_BENCH_NO_INSTALL"):
+        return "pysplishsplash not importable and installing is switched off"
+    pip = subprocess.run([sys.executable, "-m", "pip", "install", "-q", PEER_PIN],
+                         capture_output=True, text=True)
+    if pip.returncode != 0:
+        return f"pip install {PEER_PIN} failed: {pip.stderr.strip()[-300:]}"
+    r = subprocess.run(probe, env=peer_env(), capture_output=True, text=True)
+    return "" if r.returncode == 0 else f"import failed (rc {r.returncode}): {r.stderr[-300:]}"
+
+
+def models_dir() -> str:
+    return str(Path(sys.prefix) / "bin" / "data" / "models")
+
+
+def peer_scene(n_target: int, radius: float, stop_at: float):
+    """Dam-break block of about n_target particles (denseMode 0: a cubic lattice of 2 r)."""
+    side = 2 * radius * round(n_target ** (1 / 3))
+    margin = 4 * radius
+    tank = [3 * side + 2 * margin, 2 * side + 2 * margin, side + 2 * margin]  # x, y up, z
+    return {
+        "Configuration": {
+            "particleRadius": radius, "simulationMethod": 0, "gravitation": [0, -9.81, 0],
+            "timeStepSize": 1e-4, "cflMethod": 0, "stopAt": stop_at,
+            "boundaryHandlingMethod": 2, "enableVTKExport": False,
+            "enablePartioExport": False, "enableStateExport": False,
+            "WCSPH": {"stiffness": 50000, "exponent": 7}},
+        "Materials": [{"id": "Fluid", "density0": 1000, "viscosityMethod": 1,
+                       "Standard viscosity": {"viscosity": 0.01}}],
+        "RigidBodies": [{"geometryFile": models_dir() + "/UnitBox.obj",
+                         "translation": [0, tank[1] / 2, 0], "scale": tank,
+                         "isDynamic": False, "isWall": True, "mapInvert": True,
+                         "mapThickness": 0.0, "mapResolution": [20, 20, 20]}],
+        "FluidBlocks": [{"denseMode": 0,
+                         "start": [-tank[0] / 2 + margin, margin, -side / 2],
+                         "end": [-tank[0] / 2 + margin + side, margin + side, side / 2]}]}
+
+
+_CHILD = r"""
+import json, sys, time
+import pysplishsplash as sph
+scene_file, out_dir, warm, steps = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+stamps = []
+def on_step():
+    stamps.append(time.perf_counter())
+base = sph.Exec.SimulatorBase()
+base.init(useGui=False, sceneFile=scene_file, outputDir=out_dir)
+# initSimulation + timeStepNoGUI segfaults in 2.19; run() with a step callback works, and
+# the scene's stopAt (fixed dt) ends it after warm + steps steps
+base.setTimeStepCB(on_step)
+base.run()
+n = sph.Simulation.getCurrent().getFluidModel(0).numActiveParticles()
+done = len(stamps) - warm
+wall = stamps[-1] - stamps[warm - 1]
+print("RESULT " + json.dumps({"particles": n, "steps": done - 1 + 1, "wall_s": wall}))
+"""
+
+
+def run_peer(n_target, steps, warm=5):
+    with tempfile.TemporaryDirectory() as tmp:
+        scene = Path(tmp) / "dam.json"
+        scene.write_text(json.dumps(peer_scene(n_target, 0.025, (warm + steps + 0.5) * 1e-4)))
+        child = Path(tmp) / "child.py"
+        child.write_text(_CHILD)
+        r = subprocess.run([sys.executable, str(child), str(scene), tmp, str(warm), str(steps)],
+                           env=peer_env(), capture_output=True, text=True, timeout=1800)
+        for line in r.stdout.splitlines():
+            if line.startswith("RESULT "):
+                return json.loads(line[7:]), ""
+        return None, f"rc {r.returncode}: {(r.stderr or r.stdout)[-300:]}"
+
+
+def engine_scene(n_target, spacing=0.01):
+    side = spacing * round(n_target ** (1 / 3))
+    margin = 3 * spacing
+    tank = [3 * side + 2 * margin, side + 2 * margin, 2 * side + 2 * margin]  # z up
+    return {"name": "dam", "parameters": {
+        "particle_spacing_m": spacing, "sound_speed_m_s": 10.0, "buoyancy_k_buo": 0.098,
+        "heat_diffusivity_k_h": 0.0, "fuel_diffusivity_k_f": 0.0, "reaction_rate_k_rs": 0.0,
+        "resampling_enabled": False, "max_particles": 10 * n_target + 100000},
+        "solids": [{"name": "tank", "shape": "box", "size": tank,
+                    "position": [0, 0, tank[2] / 2 - spacing]}],
+        "gas_block": {"center": [-tank[0] / 2 + margin + side / 2, 0, margin + side / 2],
+                      "size": [side, side, side], "temperature_k": 200.0}}
+
+
+def run_engine(n_target, steps, warm=5):
+    sim = simulation(engine_scene(n_target))
+    sim.advance(1e6, max_steps=warm)
+    t0 = time.perf_counter()
+    sim.advance(1e6, max_steps=steps)
+    wall = time.perf_counter() - t0
+    gas = int((sim.fields.solid[:sim.n] < 0).sum())
+    return {"particles": gas, "all_particles": sim.n, "steps": steps, "wall_s": wall,
+            "finite": sim.statistics()["finite"]}
+
+
+def run(out: Path, quick: bool = False):
+    out = Path(out)
+    sizes = [(500, 10)] if quick else [(2500, 200), (10000, 60), (50000, 15)]
+    reason = ensure_peer()
+    rows = []
+    for n, steps in sizes:
+        eng = run_engine(n, steps)
+        rows.append({"solver": "flame_sim plain WCSPH", "target": n, **eng,
+                     "particle_steps_per_s": eng["particles"] * steps / eng["wall_s"]})
+        print(rows[-1], flush=True)
+        if reason:
+            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, "error": reason})
+            continue
+        peer, err = run_peer(n, steps)
+        if peer is None:
+            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, "error": err})
+        else:
+            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, **peer,
+                         "particle_steps_per_s": peer["particles"] * peer["steps"]
+                         / peer["wall_s"]})
+        print(rows[-1], flush=True)
+    for r in rows:
+        if r["solver"].startswith("flame_sim"):
+            p = [x for x in rows if x["target"] == r["target"] and x is not r
+                 and "particle_steps_per_s" in x]
+            if p:
+                r["ratio_engine_over_peer"] = r["particle_steps_per_s"] / p[0][
+                    "particle_steps_per_s"]
+    files = [write_csv(out / "peers.csv", rows)]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for solver, mk in (("flame_sim plain WCSPH", "o-"), ("SPlisHSPlasH WCSPH", "s-")):
+        r = [x for x in rows if x["solver"] == solver and "particle_steps_per_s" in x]
+        ax.plot([x["particles"] for x in r], [x["particle_steps_per_s"] / 1e6 for x in r], mk,
+                label=solver)
+    ax.set_xscale("log")
+    ax.set_xlabel("fluid particles")
+    ax.set_ylabel("M particle-steps / s (2 cores)")
+    ax.set_title("dam-break block, side by side")
+    ax.legend()
+    fig.tight_layout()
+    png = out / "peers.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    files.append(png)
+    return files
+
+
+if __name__ == "__main__":
+    cli(run, __doc__)

@@ -1,0 +1,51 @@
+"""`flame-sim bench [study] [--out DIR] [--quick]`: runs the studies in bench/ (issue 5).
+
+The bench scripts live beside the package in the repository (bench/*.py), not in the package:
+they are studies of the engine, with bench-only dependencies (pysplishsplash). Each exposes
+run(out, quick) and returns the files it wrote.
+"""
+from __future__ import annotations
+
+import importlib.util
+import sys
+import time
+from pathlib import Path
+
+# Priority order of issue 5; 'all' runs them in this order.
+STUDIES = ("engine_speed", "accuracy", "stability", "stress", "pareto", "physics", "economy",
+           "peers")
+
+
+def bench_dir() -> Path:
+    return Path(__file__).resolve().parent.parent / "bench"
+
+
+def load_study(name: str):
+    path = bench_dir() / f"{name}.py"
+    if not path.exists():
+        raise SystemExit(f"bench: no study {name!r} at {path} (known: {', '.join(STUDIES)})")
+    if str(path.parent) not in sys.path:
+        sys.path.insert(0, str(path.parent))
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def main(args) -> int:
+    study = getattr(args, "study", "all") or "all"
+    out = Path(getattr(args, "out", None) or bench_dir() / "results")
+    quick = bool(getattr(args, "quick", False))
+    names = STUDIES if study == "all" else (study,)
+    for name in names:
+        if name not in STUDIES:
+            print(f"bench: unknown study {name!r} (known: all, {', '.join(STUDIES)})",
+                  file=sys.stderr)
+            return 2
+    out.mkdir(parents=True, exist_ok=True)
+    for name in names:
+        t0 = time.perf_counter()
+        files = load_study(name).run(out, quick)
+        print(f"[{name}] {time.perf_counter() - t0:.1f} s:", ", ".join(str(f) for f in files),
+              flush=True)
+    return 0
