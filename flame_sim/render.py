@@ -253,9 +253,14 @@ class RenderSink:
         self.spacing = particle_spacing_m
         self.t_ambient_k = t_ambient_k
         self.frame_rate_hz = frame_rate_hz
-        self.frames = [] if gif_path else deque(maxlen=self.HISTORY)
+        self.gif_step = max(1, int(round(frame_rate_hz / self.GIF_FPS)))
+        # only what the output needs: the frames of the GIF's last GIF_MAX_FRAMES (the end of
+        # a long run) and, before them, enough for the motion blur to have settled
+        keep = self.GIF_MAX_FRAMES * self.gif_step if gif_path else 1
+        self.frames = deque(maxlen=keep + self.HISTORY)
         self.render_wall_s = 0.0
         self.frames_written = 0
+        self.seen = 0
         self.closed = False
 
     @classmethod
@@ -270,6 +275,7 @@ class RenderSink:
         solid_rows = sim.fields.solid[:n] >= 0
         solids = sim.fields.x[:n][solid_rows].astype(float)
         self.frames.append((xyz, temps, solids))
+        self.seen += 1
 
     def close(self):
         if self.closed:
@@ -280,10 +286,13 @@ class RenderSink:
         frames = list(self.frames)
         if not frames:
             return
-        step = max(1, int(round(self.frame_rate_hz / self.GIF_FPS)))
+        step = self.gif_step
         keep = set(range(len(frames) - 1, -1, -step))
         if len(keep) > self.GIF_MAX_FRAMES:
             keep = set(sorted(keep)[-self.GIF_MAX_FRAMES:])
+        if self.seen > len(frames):
+            # the run's start was dropped: the first HISTORY frames only warm the blur up
+            keep = {i for i in keep if i >= min(self.HISTORY, len(frames) - 1)}
         gif = []
         last = None
         images = render_frames(frames, self.spacing, self.t_ambient_k)
