@@ -127,3 +127,23 @@ def test_cli_render_and_animation_of_a_real_run(tmp_path):
     assert rows.mean() < np.nonzero(lum > 30)[0].max()
     with Image.open(gif) as anim:
         assert anim.n_frames >= 3
+
+
+def test_render_sink_keeps_only_what_the_outputs_need(tmp_path):
+    from flame_sim.render import RenderSink
+
+    class Small(RenderSink):
+        GIF_MAX_FRAMES = 4
+
+    sink = Small(str(tmp_path / "a.png"), str(tmp_path / "a.gif"), SPACING, frame_rate_hz=30)
+    rng = np.random.default_rng(1)
+    for _ in range(100):  # a long run
+        sink.frames.append((rng.normal([0, 0, 0.02], 0.003, (40, 3)), np.full(40, 1600.0),
+                            np.zeros((0, 3))))
+        sink.seen += 1
+    assert len(sink.frames) == 4 * 2 + RenderSink.HISTORY  # 15 fps GIF from 30 Hz frames
+    sink.close()
+    assert sink.summary()["render_frames"] == 1 + 4
+    with Image.open(tmp_path / "a.gif") as anim:
+        assert anim.n_frames == 4
+    assert np.asarray(Image.open(tmp_path / "a.png")).max() > 100
