@@ -202,7 +202,8 @@ def density_study(speeds, dt_factors, spacing, settle_s):
             x = sim.fields.x[:sim.n][gas]
             # gas that went through the walls (weak stiffness) is counted, not measured
             inside = (x[:, 2] > 0.0) & (np.abs(x[:, :2]) < 0.05).all(1)
-            if not inside.any():
+            leaked = float(1.0 - inside.mean())
+            if not inside.any():  # everything fell out: measure what there is
                 inside[:] = True
             rho = sim.fields.rho[:sim.n][gas][inside] / sim.params.rest_density_kg_m3
             z = x[inside, 2]
@@ -214,7 +215,7 @@ def density_study(speeds, dt_factors, spacing, settle_s):
                          "max_compression": float(rho.max() - 1.0),
                          "bottom_compression": float(np.median(rho[bottom]) - 1.0),
                          "hydrostatic_gH_c2": g * H / c ** 2,
-                         "leaked_fraction": float(1.0 - inside.mean()),
+                         "leaked_fraction": leaked,
                          "max_speed_m_s": vmax, "finite": st["finite"]})
             print(rows[-1], flush=True)
     return rows
