@@ -17,7 +17,12 @@ parameters:
 solids:
   - name: burner
     shape: box
-    size: [0.10, 0.10, 0.02]
+    size: [0.10, 0.10, 0.03]
     position: [0.0, 0.0, 0.0]
     temperature_k: 1500.0
     fuel: 1.0
+  - name: base                  # a cold stand two spacings below: no flame hangs under it
+    shape: box
+    size: [0.12, 0.12, 0.03]
+    position: [0.0, 0.0, -0.06]
+    temperature_k: 300.0
