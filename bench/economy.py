@@ -86,17 +86,25 @@ def count_vs_size(duration_cap):
 def unused_features(repeats, sim_s):
     """Same candle, same work, wall time side by side (interleaved, best of `repeats`)."""
     base = scene_data("candle")
-    far_plate = dict(base)
-    far_plate["solids"] = list(base["solids"]) + [{
-        "name": "parked", "shape": "box", "size": [0.003, 0.003, 0.003], "kinematic": True,
-        "position": [5.0, 0.0, 0.0], "path": [[0.0, 5.0, 0.0, 0.0], [100.0, 5.0, 0.0, 0.0]]}]
+
+    def parked(x, path):
+        d = dict(base)
+        solid = {"name": "parked", "shape": "box", "size": [0.003, 0.003, 0.003],
+                 "position": [x, 0.0, 0.0]}
+        if path:
+            solid.update(kinematic=True, path=[[0.0, x, 0.0, 0.0], [100.0, x, 0.0, 0.0]])
+        d["solids"] = list(base["solids"]) + [solid]
+        return d
+
     no_wind = dict(base)
     no_wind["parameters"] = {"wind_relaxation_time_s": 0.0}
     variants = {
         "candle as shipped (no wind, no moving solid)": (base, None),
         "wind model switched off (tau = 0)": (no_wind, None),
-        "a parked kinematic solid with a scripted path": (far_plate, None),
+        "a static solid parked 5 cm away": (parked(0.05, False), None),
+        "the same solid on a scripted (still) path": (parked(0.05, True), None),
         "advanced frame by frame (1/30 s calls)": (base, 1 / 30),
+        "a static solid parked 5 m away": (parked(5.0, False), None),
     }
     best = {k: np.inf for k in variants}
     steps = {}

@@ -92,16 +92,17 @@ scene_file, out_dir, warm, steps = sys.argv[1], sys.argv[2], int(sys.argv[3]), i
 stamps = []
 def on_step():
     stamps.append(time.perf_counter())
+    if len(stamps) == warm + steps:  # report now: 2.19 may segfault when run() returns
+        n = sph.Simulation.getCurrent().getFluidModel(0).numActiveParticles()
+        wall = stamps[-1] - stamps[warm - 1]
+        print("RESULT " + json.dumps({"particles": n, "steps": steps, "wall_s": wall}),
+              flush=True)
 base = sph.Exec.SimulatorBase()
 base.init(useGui=False, sceneFile=scene_file, outputDir=out_dir)
 # initSimulation + timeStepNoGUI segfaults in 2.19; run() with a step callback works, and
 # the scene's stopAt (fixed dt) ends it after warm + steps steps
 base.setTimeStepCB(on_step)
 base.run()
-n = sph.Simulation.getCurrent().getFluidModel(0).numActiveParticles()
-done = len(stamps) - warm
-wall = stamps[-1] - stamps[warm - 1]
-print("RESULT " + json.dumps({"particles": n, "steps": done - 1 + 1, "wall_s": wall}))
 """
 
 
