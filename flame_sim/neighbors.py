@@ -85,6 +85,12 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
     sy = _stride(hi[1] - lo[1]) if n > 0 else 1
     layout[4] = sx
     layout[5] = sx * sy
+    if sx * sy >= m:
+        # a box this wide (clusters far apart) makes the z stride, a power of two, a multiple
+        # of the table size: every z layer (and with sx >= m every row) would alias onto the
+        # same buckets. Odd multipliers instead: a plain hash, still consecutive along x.
+        layout[4] = 19349663
+        layout[5] = 83492791
     for i in range(n):
         b = cell_hash(tmp_cell[i, 0], tmp_cell[i, 1], tmp_cell[i, 2], layout)
         bucket_of[i] = b
