@@ -120,9 +120,10 @@ def scene_rtf(duration_override=None):
     return rows
 
 
-# Spacings that put the candle at about 2,500 and 5,000 particles (measured: the count grows
-# as spacing^-3.1 here); the flame stays candle-sized, so the SI scales are honest.
-PAPER_SPACINGS = {2500: 0.00155, 5000: 0.00124, 800: 0.0022}
+# Spacings that put the candle at about 2,500 and 5,000 particles (measured: 1.55 mm gave
+# 1,907 and 1.24 mm 4,491, a count growing as spacing^-3.8); the flame stays candle-sized, so
+# the SI scales are honest.
+PAPER_SPACINGS = {2500: 0.00145, 5000: 0.0012, 800: 0.0022}
 
 
 def paper_counts(targets, warmup_s: float, measure_s: float):
@@ -130,10 +131,14 @@ def paper_counts(targets, warmup_s: float, measure_s: float):
     SI scales (a candle-sized flame), CFL-bounded steps, default parameters otherwise."""
     rows = []
     for target in targets:
-        for precision in ("float64",) if target == 800 else ("float64", "float32"):
+        # the default, float32, and the larger step the stability map and Pareto study allow
+        variants = [("float64", 0.4)]
+        if target != 800:
+            variants += [("float32", 0.4), ("float64", 0.7)]
+        for precision, cfl in variants:
             spacing = PAPER_SPACINGS[target]
             sim = Simulation(load_scene("candle", overrides={
-                "particle_spacing_m": spacing, "precision": precision,
+                "particle_spacing_m": spacing, "precision": precision, "cfl_number": cfl,
                 "max_particles": 8 * target}))
             sim.advance(warmup_s)
             t0, s0 = sim.loop_wall_s, sim.steps
@@ -143,10 +148,12 @@ def paper_counts(targets, warmup_s: float, measure_s: float):
                 counts.append(sim.n)
             wall = sim.loop_wall_s - t0
             rows.append({"target_particles": target, "precision": precision,
-                         "spacing_m": spacing, "mean_particles": float(np.mean(counts)),
+                         "cfl_number": cfl, "spacing_m": spacing,
+                         "mean_particles": float(np.mean(counts)),
                          "steps": sim.steps - s0, "mean_dt_s": measure_s / (sim.steps - s0),
                          "real_time_factor": measure_s / wall,
-                         "particle_steps_per_s": float(np.mean(counts)) * (sim.steps - s0) / wall,
+                         "particle_steps_per_s":
+                             float(np.mean(counts)) * (sim.steps - s0) / wall,
                          "flame_height_m": sim.flame_height_m(),
                          "finite": sim.statistics()["finite"]})
             print(rows[-1], flush=True)
@@ -197,8 +204,8 @@ def run(out: Path, quick: bool = False):
     ax[1].set_xlabel("step (candle)")
     ax[1].set_title("memory over the run")
     ax[1].legend(fontsize=8)
-    names = [r["scene"] for r in rtf] + [f"candle {r['target_particles']} {r['precision']}"
-                                         for r in pc]
+    names = [r["scene"] for r in rtf] + [
+        f"candle {r['mean_particles']:.0f} p {r['precision']} cfl {r['cfl_number']:g}" for r in pc]
     vals = [r["real_time_factor"] for r in rtf] + [r["real_time_factor"] for r in pc]
     ax[2].barh(names, vals, color=["C2"] * len(rtf) + ["C3"] * len(pc))
     ax[2].axvline(1.0, color="k", ls=":")
