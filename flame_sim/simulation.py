@@ -42,13 +42,18 @@ STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_NEED_WIDTH, STATUS_MAX_STEPS = range(4
 DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "reaction", "max_dt", "fixed",
              "end_of_interval")
 MAX_NEIGHBOR_WIDTH = 512
-# Below this many particles a step is too short to share between threads: the fork/join of
-# five parallel regions per step costs more than it saves (and far more on a loaded machine).
+# Threads of the compiled kernels. One by default: on these 2-core machines every parallel
+# region ends in a barrier, and with any other load (DDS, a recorder, another process) the
+# second worker is often descheduled, so each of the five regions of a step waits for it
+# (measured: a trivial region took 7 ms instead of 0.1 ms; the candle ran 15x slower).
+# FLAME_SIM_THREADS=N opts in, for clouds of at least FLAME_SIM_PARALLEL_MIN particles.
+ENGINE_THREADS = max(1, min(numba.config.NUMBA_NUM_THREADS,
+                            int(os.environ.get("FLAME_SIM_THREADS", "1"))))
 PARALLEL_MIN_PARTICLES = int(os.environ.get("FLAME_SIM_PARALLEL_MIN", "5000"))
 
 
 def _threads_for(n: int) -> int:
-    return numba.config.NUMBA_NUM_THREADS if n >= PARALLEL_MIN_PARTICLES else 1
+    return ENGINE_THREADS if n >= PARALLEL_MIN_PARTICLES else 1
 
 
 @njit(parallel=True, cache=True)
