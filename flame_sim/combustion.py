@@ -18,17 +18,19 @@ def is_flame(T, F, t_ignite, f_min):
 
 
 @njit(inline="always", cache=True)
-def laplacian_weight(r, h, c_lapl_visc, c_grad_spiky, kind):
+def laplacian_weight(r, h, c_lapl_visc, c_grad_poly6, kind):
     """w_ij >= 0 such that lapl A_i ~ sum_j V_j (A_j - A_i) w_ij.
 
     kind 0: the paper's reading, w = lapl W_viscosity (Müller 2003, eq. 22).
     kind 1: Brookshaw 1985 / Cleary and Monaghan 1999,
-            w = -2 (r . grad W_spiky) / (|r|^2 + 0.01 h^2), which stays positive and smooth
-            for disordered particles. Both integrate to the exact Laplacian of a quadratic.
+            w = -2 (r . grad W) / (|r|^2 + 0.01 h^2), with the poly6 gradient: smooth and
+            bounded near r = 0 (the spiky gradient's weight peaks there, which the accuracy
+            study showed costs it convergence). Both integrate to the exact Laplacian of a
+            quadratic (Brookshaw's within its 0.01 h^2 regulariser).
     """
     if kind == LAPLACIAN_BROOKSHAW:
-        q = h - r
-        return -2.0 * c_grad_spiky * q * q * r / (r * r + 0.01 * h * h)
+        q = h * h - r * r
+        return -2.0 * c_grad_poly6 * q * q * r * r / (r * r + 0.01 * h * h)
     return c_lapl_visc * (h - r)
 
 

@@ -128,6 +128,9 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
             rr = r0 * r0 + r1 * r1 + r2 * r2
             r = math.sqrt(rr)
             vol_j = mass / rho[j]
+            # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
+            # hard as the gas presses, although its own density is rho_0 by definition.
+            p_j = p_i if solid[j] >= 0 else p[j]
             g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
             n0 += g * r0
             n1 += g * r1
@@ -135,7 +138,7 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
             if not is_gas:
                 continue
             if r > r_min:
-                fp = pressure_force_pair(vol_j, p_i, p[j], grad_spiky_factor(r, h, c_grad_spiky))
+                fp = pressure_force_pair(vol_j, p_i, p_j, grad_spiky_factor(r, h, c_grad_spiky))
                 f0 += fp * r0
                 f1 += fp * r1
                 f2 += fp * r2
@@ -143,7 +146,7 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
                 # Coincident particles have no direction to push apart along: give each pair a
                 # fixed axis, with opposite signs for i and j (momentum still balances).
                 axis, sign = coincident_pair_axis(i, j)
-                fp = pressure_force_pair(vol_j, p_i, p[j],
+                fp = pressure_force_pair(vol_j, p_i, p_j,
                                          grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
                 if axis == 0:
                     f0 += fp * sign
@@ -156,7 +159,7 @@ def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coef
             f0 += fv * (v[j, 0] - v[i, 0])
             f1 += fv * (v[j, 1] - v[i, 1])
             f2 += fv * (v[j, 2] - v[i, 2])
-            w = laplacian_weight(r, h, c_lapl, c_grad_spiky, laplacian_kind)
+            w = laplacian_weight(r, h, c_lapl, c_grad_poly6, laplacian_kind)
             dT += heat_diffusion_pair(k_h, vol_j, T_i, T[j], w)
             dF += fuel_diffusion_pair(k_f, vol_j, T_i, T[j], F_i, F[j], w)
         normal[i, 0] = n0

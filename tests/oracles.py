@@ -19,12 +19,16 @@ def density(x, m, h):
     return m * w.sum(1)
 
 
-def accelerations(x, v, rho, p, m, h, mu):
+def accelerations(x, v, rho, p, m, h, mu, solid=None):
+    """Gas accelerations; a solid neighbour j mirrors the pressure of i (p_j := p_i)."""
     r, d, inside = pair_geometry(x, h)
     np.fill_diagonal(inside, False)
     safe = np.where(d > 0, d, 1.0)
     grad = (-45 / (math.pi * h ** 6) * np.where(inside, (h - d) ** 2, 0.0) / safe)[..., None] * r
-    fp = -(m * (p[:, None] + p[None, :]) / (2 * rho[None, :]))[..., None] * grad
+    p_j = np.broadcast_to(p[None, :], inside.shape)
+    if solid is not None:
+        p_j = np.where(solid[None, :], p[:, None], p_j)
+    fp = -(m * (p[:, None] + p_j) / (2 * rho[None, :]))[..., None] * grad
     lap = np.where(inside, 45 / (math.pi * h ** 6) * (h - d), 0.0)
     fv = mu * (m / rho[None, :] * lap)[..., None] * (v[None, :, :] - v[:, None, :])
     return (fp.sum(1) + fv.sum(1)) / rho[:, None]
@@ -41,7 +45,7 @@ def laplacian_weights(x, h, kind):
     r, d, inside = pair_geometry(x, h)
     np.fill_diagonal(inside, False)
     if kind == "brookshaw":
-        grad_dot_r = -45 / (math.pi * h ** 6) * (h - d) ** 2 * d
+        grad_dot_r = -945 / (32 * math.pi * h ** 9) * (h * h - d * d) ** 2 * d * d
         w = -2 * grad_dot_r / (d * d + 0.01 * h * h)
     else:
         w = 45 / (math.pi * h ** 6) * (h - d)

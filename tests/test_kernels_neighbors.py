@@ -28,7 +28,7 @@ def test_laplacian_weights_are_exact_for_quadratics(which):
     if which == "viscosity":
         w = lambda r: c[3] * (h - r)  # noqa: E731
     else:
-        w = lambda r: -2 * c[2] * (h - r) ** 2 * r / (r * r + 0.01 * h * h)  # noqa: E731
+        w = lambda r: -2 * c[1] * (h * h - r * r) ** 2 * r * r / (r * r + 0.01 * h * h)  # noqa: E731,E501
     value = _radial_integral(lambda r: r * r * w(r), h)
     # Brookshaw's 0.01 h^2 regulariser costs it about 4 %
     assert value == pytest.approx(6.0, rel=0.05 if which == "brookshaw" else 1e-6)

@@ -41,6 +41,22 @@ def test_passes_match_oracle(laplacian, kind):
                                rtol=1e-8, atol=1e-10)
 
 
+def test_walls_mirror_the_gas_pressure():
+    x, v, T, F = _cloud(7)
+    m = lattice_mass(ModelParameters())
+    solid = np.where(np.arange(len(x)) % 4 == 0, 1, -1).astype(np.int32)
+    out = run_passes(x, v, T, F, m, 0.006, stiffness=16.0, mu=0.01, clamp=False, solid=solid)
+    is_solid = solid[out["order"]] >= 0
+    gas = ~is_solid
+    rho = oracles.density(out["x"], m, 0.006)
+    rho[is_solid] = 1.18
+    assert np.allclose(out["rho"][is_solid], 1.18)
+    np.testing.assert_allclose(out["rho"][gas], rho[gas], rtol=1e-10)
+    p = 16.0 * (rho - 1.18)
+    expected = oracles.accelerations(out["x"], out["v"], rho, p, m, 0.006, 0.01, is_solid)
+    np.testing.assert_allclose(out["acc"][gas], expected[gas], rtol=1e-8, atol=1e-9)
+
+
 def test_clamped_pressure_is_never_negative():
     x, v, T, F = _cloud(4)
     out = run_passes(x * 1.3, v, T, F, lattice_mass(ModelParameters()), 0.006, clamp=True)
