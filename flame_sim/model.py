@@ -76,7 +76,9 @@ class ModelParameters:
     wind_relaxation_time_s: float = _p(0.25, "s", "tau: dv/dt = (v_wind - v) / tau (drag of the "
                                        "unsimulated ambient air; 0 disables)", 0.0, 1e4)
     # --- time stepping ---
-    cfl_number: float = _p(0.4, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 1.0)
+    # 0.6, not the textbook 0.4: the stability map holds to 5-10x the adaptive dt and the
+    # Pareto study finds no accuracy cost up to 0.7 (docs/STUDIES.md, sections 3 and 4)
+    cfl_number: float = _p(0.6, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 1.0)
     dt_safety: float = _p(1.0, "1", "multiplies every stability limit of the adaptive dt",
                           0.01, 10.0)
     max_dt_s: float = _p(0.004, "s", "upper bound of the adaptive dt", 1e-7, 1.0)
