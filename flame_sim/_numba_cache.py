@@ -9,11 +9,13 @@ import hashlib
 import os
 from pathlib import Path
 
+from .threads import PARALLEL
+
 _PACKAGE = Path(__file__).resolve().parent
 _STAMP = "engine_sources.sha256"
 # the modules with compiled code (front ends are left out: editing them needs no recompile)
 _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resampling.py",
-             "simulation.py", "particles.py")
+             "simulation.py", "particles.py", "threads.py")
 
 
 def _cache_dirs():
@@ -31,6 +33,7 @@ def _cache_dirs():
 
 def ensure_consistent_cache():
     digest = hashlib.sha256()
+    digest.update(f"parallel={PARALLEL}".encode())  # serial and parallel builds differ
     for name in _COMPILED:
         digest.update(name.encode())
         digest.update((_PACKAGE / name).read_bytes())

@@ -18,6 +18,8 @@ cells of a row that a neighbourhood touches are three consecutive buckets, scann
 import numpy as np
 from numba import njit, prange
 
+from .threads import PARALLEL
+
 # Bounds of the cell coordinates so that a hash never overflows; 2^40 cells of h.
 _CELL_LIMIT = 1 << 40
 
@@ -131,7 +133,7 @@ def fill_neighbor_lists(x, n, h, cell, bucket_start, layout, nbr, nbr_count):
                            nbr_count)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def fill_neighbor_lists_of(x, n, h, cell, bucket_start, layout, wanted, nbr, nbr_count):
     """As fill_neighbor_lists, for the particles with wanted[i] != 0 only (all if `wanted` is
     empty); the others get a count of 0. They are still found as neighbours of the rest."""

@@ -8,7 +8,6 @@ arrays must grow, or after max_steps.
 from __future__ import annotations
 
 import math
-import os
 import time as _time
 
 import numba
@@ -25,6 +24,7 @@ from .neighbors import fill_neighbor_lists_of, permute_rows, sort_by_cell
 from .particles import (allocate_fields, allocate_grid, allocate_pending, grow_fields)
 from .solids import angular_velocity, posed_points, rigid_velocities, shape_points
 from .sph import density_pass, interaction_pass, pressure_pass
+from .threads import PARALLEL, threads_for
 
 # --- layout of the coefficient vector handed to compiled code (runtime-changeable) ---
 (K_H, K_SPACING, K_MASS, K_RHO0, K_STIFFNESS, K_MU, K_CLAMP, K_TAMB, K_TIGNITE, K_FMIN,
@@ -42,21 +42,9 @@ STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_NEED_WIDTH, STATUS_MAX_STEPS = range(4
 DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "reaction", "max_dt", "fixed",
              "end_of_interval")
 MAX_NEIGHBOR_WIDTH = 512
-# Threads of the compiled kernels. One by default: on these 2-core machines every parallel
-# region ends in a barrier, and with any other load (DDS, a recorder, another process) the
-# second worker is often descheduled, so each of the five regions of a step waits for it
-# (measured: a trivial region took 7 ms instead of 0.1 ms; the candle ran 15x slower).
-# FLAME_SIM_THREADS=N opts in, for clouds of at least FLAME_SIM_PARALLEL_MIN particles.
-ENGINE_THREADS = max(1, min(numba.config.NUMBA_NUM_THREADS,
-                            int(os.environ.get("FLAME_SIM_THREADS", "1"))))
-PARALLEL_MIN_PARTICLES = int(os.environ.get("FLAME_SIM_PARALLEL_MIN", "5000"))
 
 
-def _threads_for(n: int) -> int:
-    return ENGINE_THREADS if n >= PARALLEL_MIN_PARTICLES else 1
-
-
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def stability_maxima(v, acc, T, F, solid, n, t_amb, k_buo):
     """max |v| (solids included: a moving solid matters), max |a| with buoyancy, and the largest
     T and F of gas particles: the inputs of every dt limit. (Parallel kernels take plain arrays:
@@ -121,7 +109,7 @@ def choose_dt(c, vmax, amax, tmax, fmax, remaining):
     return dt, code
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def integrate(x, v, acc, T, F, dTdt, dFdt, solid, n, c, dt):
     """Per particle, after the diffusions (pseudo-code 1, second loop): add buoyancy (4.4),
     update T and F by the reaction on flame particles (4.7), relax toward the wind, then
@@ -527,7 +515,8 @@ class Simulation:
                 t_chunk = min(t_end, self.time + self.CONTROL_INTERVAL_S)
                 self._apply_controls(self.time, t_chunk)
             before = self.steps
-            numba.set_num_threads(_threads_for(self.n))
+            if PARALLEL:
+                numba.set_num_threads(threads_for(self.n))
             status = advance_steps(self.fields, self.grid, self.pending, self.coeffs,
                                    self.counters, self.clock, t_chunk, budget)
             budget -= self.steps - before

@@ -12,6 +12,7 @@ from numba import njit, prange
 from .combustion import (fuel_diffusion_pair, heat_diffusion_pair, is_flame,
                          laplacian_weight)
 from .kernels import grad_poly6_factor, grad_spiky_factor, poly6
+from .threads import PARALLEL
 
 # Pairs closer than this fraction of h carry no direction: gradient terms skip them.
 _MIN_DISTANCE_FRACTION = 1e-6
@@ -55,7 +56,7 @@ def coincident_pair_axis(i, j):
     return (lo * 7 + hi * 13) % 3, (1.0 if i < j else -1.0)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def density_pass(x, T, F, solid, n, nbr, nbr_count, mass, h, c_poly6, rho0,
                  t_ignite, f_min, rho, flame_nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included. Solid particles stand for a full-density
@@ -84,13 +85,13 @@ def density_pass(x, T, F, solid, n, nbr, nbr_count, mass, h, c_poly6, rho0,
         flame_nbr_count[i] = flames
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def pressure_pass(rho, n, rho0, stiffness, clamp_negative, p):
     for i in prange(n):
         p[i] = pressure_state_equation(rho[i], rho0, stiffness, clamp_negative)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=PARALLEL, cache=True)
 def interaction_pass(x, v, rho, p, T, F, solid, n, nbr, nbr_count, mass, h, coeff, mu,
                      k_h, k_f, laplacian_kind, acc, normal, dTdt, dFdt):
     """Per particle: a_i = (f^p + f^v) / rho_i, the colour normal n_i, and dT/dt, dF/dt of the
