@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cli, observed_order, pyplot, simulation, write_csv  # noqa: E402
+from common import save_figure, cli, observed_order, pyplot, simulation, write_csv  # noqa: E402
 from flame_sim.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
 from flame_sim.kernels import kernel_coefficients  # noqa: E402
 from flame_sim.model import ModelParameters  # noqa: E402
@@ -287,11 +287,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_ylabel("(rho - rho0) / rho0")
     ax[2].set_title("compression of a resting column")
     ax[2].legend(fontsize=7)
-    fig.tight_layout()
-    png = out / "accuracy.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "accuracy.png"))
     return files
 
 

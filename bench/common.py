@@ -91,6 +91,14 @@ def pyplot():
     return plt
 
 
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write (110 dpi) and close a study's figure; returns its path."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    pyplot().close(fig)
+    return path
+
+
 def observed_order(h, err):
     """Least-squares slope of log(err) against log(h)."""
     h = np.asarray(h, float)

@@ -15,7 +15,7 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import available_scenes, cli, pyplot, write_csv  # noqa: E402
+from common import save_figure, available_scenes, cli, pyplot, write_csv  # noqa: E402
 from flame_sim.config import parse_scene, scene_path  # noqa: E402
 from flame_sim.simulation import Simulation  # noqa: E402
 
@@ -166,11 +166,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_xlabel("wall per step / shipped candle")
     ax[2].set_title("features not used")
     ax[2].tick_params(axis="y", labelsize=7)
-    fig.tight_layout()
-    png = out / "economy.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "economy.png"))
     return files
 
 

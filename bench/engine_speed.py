@@ -19,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (PLAIN, available_scenes, block_scene, cli, machine, pyplot,  # noqa: E402
-                    simulation, timed_steps, write_csv)
+                    save_figure, simulation, timed_steps, write_csv)
 from flame_sim.config import load_scene  # noqa: E402
 from flame_sim.simulation import Simulation  # noqa: E402
 
@@ -212,11 +212,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_xscale("log")
     ax[2].set_xlabel("real-time factor")
     ax[2].set_title("scenes and the paper's counts")
-    fig.tight_layout()
-    png = out / "engine_speed.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "engine_speed.png"))
     return files
 
 

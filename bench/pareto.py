@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cli, pareto_mask, pyplot, write_csv  # noqa: E402
+from common import save_figure, cli, pareto_mask, pyplot, write_csv  # noqa: E402
 from flame_sim.config import load_scene  # noqa: E402
 from flame_sim.simulation import Simulation  # noqa: E402
 
@@ -118,11 +118,7 @@ def run(out: Path, quick: bool = False):
         ax.set_ylabel("mean relative error vs reference")
         ax.set_title(f"{fam}")
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    png = out / "pareto.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "pareto.png"))
     return files
 
 

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cli, pyplot, simulation, write_csv  # noqa: E402
+from common import save_figure, cli, pyplot, simulation, write_csv  # noqa: E402
 
 PEER_PIN = "pysplishsplash==2.19.0"
 GL_DISPATCH = ("/usr/lib/x86_64-linux-gnu/libGLdispatch.so.0", "/usr/lib64/libGLdispatch.so.0",
@@ -185,11 +185,7 @@ def run(out: Path, quick: bool = False):
     ax.set_ylabel("M particle-steps / s (2 cores)")
     ax.set_title("dam-break block, side by side")
     ax.legend()
-    fig.tight_layout()
-    png = out / "peers.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "peers.png"))
     return files
 
 

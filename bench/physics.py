@@ -18,7 +18,7 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cli, pyplot, write_csv  # noqa: E402
+from common import save_figure, cli, pyplot, write_csv  # noqa: E402
 from flame_sim.config import parse_scene, scene_path  # noqa: E402
 from flame_sim.simulation import Simulation  # noqa: E402
 
@@ -128,11 +128,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_ylabel("flame height [m]")
     ax[2].set_title("burner flame height traces")
     ax[2].legend(fontsize=7)
-    fig.tight_layout()
-    png = out / "physics.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "physics.png"))
     return files
 
 

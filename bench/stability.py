@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import cli, pyplot, write_csv  # noqa: E402
+from common import save_figure, cli, pyplot, write_csv  # noqa: E402
 from flame_sim.config import load_scene  # noqa: E402
 from flame_sim.simulation import Simulation  # noqa: E402
 
@@ -96,11 +96,7 @@ def run(out: Path, quick: bool = False):
         ax.set_yticklabels([f"{s * 1e3:.3g} mm" for s in sp])
         ax.set_xlabel("fixed dt / adaptive mean dt   (0.3: the adaptive run)")
         ax.set_title(f"{name}: o holds, x blows up")
-    fig.tight_layout()
-    png = out / "stability.png"
-    fig.savefig(png, dpi=110)
-    plt.close(fig)
-    files.append(png)
+    files.append(save_figure(fig, out / "stability.png"))
     return files
 
 
