@@ -19,7 +19,6 @@ def _flame_block_sim(**over):
 def test_additions_go_outward_along_normals_without_near_duplicates():
     sim = _flame_block_sim()
     n0 = sim.n
-    x0 = sim.fields.x[:n0].copy()
     sim.advance(2e-5)  # step 1 collects, step 2 applies
     n1 = sim.n
     assert n1 > n0
@@ -36,7 +35,6 @@ def test_additions_go_outward_along_normals_without_near_duplicates():
     dist = np.sqrt(((x[new][:, None] - x[None]) ** 2).sum(-1))
     dist[dist == 0] = np.inf
     assert dist.min() > 0.55 * d  # no near-duplicates among or beside the additions
-    del x0
 
 
 def test_particles_without_flame_neighbours_are_deleted():
