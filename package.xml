@@ -19,6 +19,10 @@
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <!-- rerun-sdk, mcap, mcap-ros2-support and rosbags have no rosdep keys: pip, pinned in
+       requirements.txt (./scripts/setup.sh installs them) -->
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
