@@ -230,8 +230,8 @@ def test_bad_recording_targets_are_refused_before_the_run(args, expect):
     assert "Traceback" not in out.stderr
 
 
-@pytest.mark.skipif(RERUN is None, reason="no rerun CLI")
 def test_rerun_cli_checks_both_files(recorded):
+    assert RERUN, "the rerun CLI comes with rerun-sdk (./scripts/setup.sh installs it)"
     mcap, rrd, _ = recorded
     out = subprocess.run([RERUN, "mcap", "check", str(mcap)], capture_output=True, text=True,
                          env=run_env(), timeout=60)
@@ -334,8 +334,8 @@ def test_hard_kill_leaves_readable_chunks(tmp_path):
     assert messages >= 6  # at least one frame of every topic came out of the flushed chunks
 
 
-@pytest.mark.skipif(RERUN is None, reason="no rerun CLI")
 def test_rerun_connect_streams_to_a_running_viewer_server(tmp_path):
+    assert RERUN, "the rerun CLI comes with rerun-sdk (./scripts/setup.sh installs it)"
     import socket
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
