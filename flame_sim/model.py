@@ -78,9 +78,11 @@ class ModelParameters:
     # --- time stepping ---
     # 0.6, not the textbook 0.4: the stability map holds to 5-10x the adaptive dt and the
     # Pareto study finds no accuracy cost up to 0.7 (docs/STUDIES.md, sections 3 and 4)
-    cfl_number: float = _p(0.6, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 1.0)
+    # The ranges keep the adaptive step inside what the stability map found safe (up to about
+    # 5x the CFL-0.4 step at fine spacings): at most 0.8 x 2 = 4x. fixed_dt_s is the way past.
+    cfl_number: float = _p(0.6, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 0.8)
     dt_safety: float = _p(1.0, "1", "multiplies every stability limit of the adaptive dt",
-                          0.01, 10.0)
+                          0.01, 2.0)
     max_dt_s: float = _p(0.004, "s", "upper bound of the adaptive dt", 1e-7, 1.0)
     fixed_dt_s: float = _p(0.0, "s", "fixed dt for studies; 0 = adaptive", 0.0, 1.0)
 
