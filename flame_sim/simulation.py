@@ -597,21 +597,22 @@ class Simulation:
         return ((f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
                 & (f.solid[:n] < 0))
 
-    def heat_release_w(self) -> float:
-        """Q = sum over flame particles of m c_p k_pt S (REFERENCE_DATA.md, 'Heat release')."""
+    def heat_release_w(self, flame=None) -> float:
+        """Q = sum over flame particles of m c_p k_pt S (REFERENCE_DATA.md, 'Heat release').
+        `flame`: a flame_mask() the caller already has."""
         f = self.fields
         p = self.params
-        m = self.flame_mask()
+        m = self.flame_mask() if flame is None else flame
         s = p.reaction_rate_k_rs * f.T[:self.n][m].astype(float) * f.F[:self.n][m]
         return float(self.mass * p.gas_heat_capacity_j_kg_k * p.heat_production_k_pt * s.sum())
 
-    def flame_height_m(self) -> float:
+    def flame_height_m(self, flame=None) -> float:
         """Height of the flame: 98th percentile of the flame gas's z above the lowest flame
         particle (burning sources included)."""
         n = self.n
         f = self.fields
         p = self.params
-        gas = self.flame_mask()
+        gas = self.flame_mask() if flame is None else flame
         if gas.sum() < 3:
             return 0.0
         burning = (f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
@@ -635,9 +636,9 @@ class Simulation:
             "gas_particles": int(gas.sum()),
             "solid_particles": self.n_solid,
             "flame_particles": int(flame.sum()),
-            "flame_height_m": self.flame_height_m(),
+            "flame_height_m": self.flame_height_m(flame),
             "max_temperature_k": float(f.T[:n][gas].max()) if gas.any() else 0.0,
-            "heat_release_w": self.heat_release_w(),
+            "heat_release_w": self.heat_release_w(flame),
             "dt_s": self.last_dt,
             "dt_limit": DT_LIMITS[int(self.counters[C_DT_LIMIT])],
             "budget_hits": int(self.counters[C_BUDGET_HITS]),
