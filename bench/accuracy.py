@@ -22,12 +22,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import save_figure, cli, observed_order, pyplot, simulation, write_csv  # noqa: E402
-from flame_sim.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
-from flame_sim.kernels import kernel_coefficients  # noqa: E402
-from flame_sim.model import ModelParameters  # noqa: E402
-from flame_sim.neighbors import fill_neighbor_lists, sort_by_cell, table_size_for  # noqa: E402
-from flame_sim.simulation import lattice_mass  # noqa: E402
-from flame_sim.sph import density_pass, interaction_pass  # noqa: E402
+from flame_sim.engine.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
+from flame_sim.engine.kernels import kernel_coefficients  # noqa: E402
+from flame_sim.engine.model import ModelParameters  # noqa: E402
+from flame_sim.engine.neighbors import (fill_neighbor_lists, sort_by_cell,  # noqa: E402
+                                        table_size_for)
+from flame_sim.engine.simulation import lattice_mass  # noqa: E402
+from flame_sim.engine.sph import density_pass, interaction_pass  # noqa: E402
 
 LAPLACIANS = {"mueller": LAPLACIAN_MUELLER, "brookshaw": LAPLACIAN_BROOKSHAW}
 

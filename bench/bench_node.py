@@ -71,7 +71,7 @@ def bench_build(sizes, reps):
 def run_source(points, rate, duration, log_path):
     """Child process: frames of `points` synthetic particles through the node's publisher."""
     import rclpy
-    from flame_sim.node import Frame, FramePublisher
+    from flame_sim.ros.node import Frame, FramePublisher
     rclpy.init()
     node = rclpy.create_node("bench_source")
     pub = FramePublisher(node, "world", False, latency_log=log_path)
@@ -107,7 +107,7 @@ class Subscriber:
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import PointCloud2
 
-        from flame_sim.node import POINTS_QOS
+        from flame_sim.ros.node import POINTS_QOS
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
@@ -203,7 +203,7 @@ def bench_node(duration, domain, rate_hz=30.0):
     sub.node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: diags.append((time.monotonic(), ma.diagnostics_to_dict(m))), 10)
-    proc = subprocess.Popen([sys.executable, "-m", "flame_sim.node", "--ros-args", "-p",
+    proc = subprocess.Popen([sys.executable, "-m", "flame_sim.ros.node", "--ros-args", "-p",
                              f"publish_rate_hz:={rate_hz}"], env=env, cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 180

@@ -27,8 +27,8 @@ os.environ.setdefault("RERUN_ANALYTICS", "0")
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from flame_sim.config import DEFAULT_SCENE, load_scene  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import DEFAULT_SCENE, load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 CONFIGS = ("none", "mcap", "rerun", "both")
 LIMIT = 0.15
@@ -43,7 +43,7 @@ def run_once(config: str, duration: float, workdir: Path, seed: int = 0) -> dict
                            render=None, animation=None)
     sinks = []
     if mcap or rrd:
-        from flame_sim.recording import open_sinks
+        from flame_sim.io.recording import open_sinks
         sinks = open_sinks(args, sim)
     sim.step()  # compile or load the cache: start-up, as in the CLI
     sim.loop_wall_s = 0.0
@@ -84,7 +84,7 @@ def per_frame_costs(workdir: Path, calls: int = 200) -> dict:
     """Milliseconds per on_frame of each sink on one steady candle state (same frame over and
     over: the statistics cache is cleared so each call pays for it, as the first sink does)."""
     from flame_sim import recording
-    from flame_sim.recording.rerun_sink import RerunSink
+    from flame_sim.io.recording.rerun_sink import RerunSink
     sim = Simulation(load_scene(DEFAULT_SCENE))
     sim.advance(0.5)
     sinks = {"mcap": recording.SimMcapSink(workdir / "frame.mcap", sim),

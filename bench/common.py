@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flame_sim.config import SCENE_NAMES, load_scene, parse_scene
-from flame_sim.simulation import Simulation
+from flame_sim.engine.config import SCENE_NAMES, load_scene, parse_scene
+from flame_sim.engine.simulation import Simulation
 
 # Flame terms off: what is left is plain WCSPH (pressure, viscosity, the neighbour search).
 PLAIN = dict(buoyancy_k_buo=0.0, reaction_rate_k_rs=0.0, heat_diffusivity_k_h=0.0,

@@ -16,8 +16,8 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import save_figure, available_scenes, cli, pyplot, write_csv  # noqa: E402
-from flame_sim.config import parse_scene, scene_path  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import parse_scene, scene_path  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 OBS = ("flame_height_m", "max_temperature_k", "flame_particles", "heat_release_w")
 

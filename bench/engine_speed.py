@@ -20,8 +20,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import (PLAIN, available_scenes, block_scene, cli, machine, pyplot,  # noqa: E402
                     save_figure, simulation, timed_steps, write_csv)
-from flame_sim.config import load_scene  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 
 def rss_mib() -> float:
@@ -78,8 +78,8 @@ def memory(steps: int, sample: int):
 _FIRST_STEP = """
 import time, json
 t0 = time.perf_counter()
-from flame_sim.config import load_scene
-from flame_sim.simulation import Simulation
+from flame_sim.engine.config import load_scene
+from flame_sim.engine.simulation import Simulation
 sim = Simulation(load_scene('candle'))
 t1 = time.perf_counter()
 sim.step()

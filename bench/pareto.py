@@ -16,8 +16,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import save_figure, cli, pareto_mask, pyplot, write_csv  # noqa: E402
-from flame_sim.config import load_scene  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 OBSERVABLES = ("flame_height_m", "peak_temperature_k", "flame_volume_m3", "rise_speed_m_s")
 

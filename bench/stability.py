@@ -18,8 +18,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import save_figure, cli, pyplot, write_csv  # noqa: E402
-from flame_sim.config import load_scene  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 SPEED_BOUND = 50.0  # m/s, ten times the fastest flame gas of any scene
 DENSITY_BOUND = 20.0

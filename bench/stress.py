@@ -15,8 +15,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cli, write_csv  # noqa: E402
-from flame_sim.config import load_scene  # noqa: E402
-from flame_sim.simulation import Simulation  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 SPEED_BOUND = 200.0  # m/s: a gas particle faster than this counts as blown up
 

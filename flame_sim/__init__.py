@@ -1,8 +1,6 @@
 """flame_sim: real-time SPH flame simulation after Mabuchi, Fujishiro and Ohno (2011).
 
-The engine (this package minus `node`) needs only numpy and numba.
+engine/ needs only numpy and numba; sensors/ adds nothing else; io/ holds the recordings and
+replay; ros/ is the node (the only part that imports rclpy); cli.py is the headless front end.
 """
-from ._numba_cache import ensure_consistent_cache
-
 __version__ = "0.1.0"
-ensure_consistent_cache()

@@ -1,6 +1,6 @@
 """`flame-sim`: the headless front end (run, replay, bench).
 
-`run` needs no ROS graph. Recording sinks (MCAP, Rerun, PNG) live in `flame_sim.recording`
+`run` needs no ROS graph. Recording sinks (MCAP, Rerun, PNG) live in `flame_sim.io.recording`
 and are imported only when asked for, so a plain run loads numpy and numba only.
 """
 from __future__ import annotations
@@ -12,8 +12,8 @@ import time
 
 import yaml
 
-from .config import DEFAULT_SCENE, SceneError, load_scene
-from .model import ParameterError
+from .engine.config import DEFAULT_SCENE, SceneError, load_scene
+from .engine.model import ParameterError
 
 
 def _config_overrides(path: str | None) -> dict:
@@ -99,7 +99,7 @@ class Progress:
 
 
 def run_scene(args) -> dict:
-    from .simulation import Simulation
+    from .engine.simulation import Simulation
 
     scene = load_scene(args.scene, _config_overrides(args.config))
     duration = scene.duration_s if args.duration is None else args.duration
@@ -109,7 +109,7 @@ def run_scene(args) -> dict:
     sinks = []
     if (args.rerun or args.rerun_spawn or args.rerun_connect or args.mcap or args.render
             or args.animation):
-        from .recording import open_sinks
+        from .io.recording import open_sinks
         sinks = open_sinks(args, sim)
     t0 = time.perf_counter()
     sim.step()  # compiles (or loads the numba cache): start-up, not the simulation loop
@@ -151,7 +151,7 @@ def main(argv=None) -> int:
                     print(f"{key:>20}: {value}")
             return 0
         if args.command == "replay":
-            from .replay import main as replay_main
+            from .io.replay import main as replay_main
             return replay_main(args)
         from .bench_cli import main as bench_main
         return bench_main(args)

@@ -13,7 +13,7 @@ import numpy as np
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import Header
 
-from flame_sim.colors import blackbody_rgb8
+from flame_sim.sensors.colors import blackbody_rgb8
 
 from .stamps import make_header
 
@@ -97,7 +97,7 @@ def pointcloud_from_flame(positions, temperature_k, fuel, frame_id: str = "",
 
 
 def pointcloud_from_sim(sim, frame_id: str = "", stamp=None) -> PointCloud2:
-    """The flame gas particles of a flame_sim.simulation.Simulation; stamp defaults to its
+    """The flame gas particles of a flame_sim.engine.simulation.Simulation; stamp defaults to its
     simulation time."""
     x, t, f = sim.flame_particles()
     return pointcloud_from_flame(x, t, f, frame_id, sim.time if stamp is None else stamp)

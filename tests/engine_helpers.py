@@ -1,10 +1,10 @@
 """Shared set-ups for engine tests: run the compiled passes on a given particle cloud."""
 import numpy as np
 
-from flame_sim.config import parse_scene
-from flame_sim.kernels import kernel_coefficients
-from flame_sim.neighbors import fill_neighbor_lists, sort_by_cell, table_size_for
-from flame_sim.sph import density_pass, interaction_pass, pressure_pass
+from flame_sim.engine.config import parse_scene
+from flame_sim.engine.kernels import kernel_coefficients
+from flame_sim.engine.neighbors import fill_neighbor_lists, sort_by_cell, table_size_for
+from flame_sim.engine.sph import density_pass, interaction_pass, pressure_pass
 
 
 def neighbor_lists(x, h, width=256):

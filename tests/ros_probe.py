@@ -38,7 +38,7 @@ def child_env(domain: int) -> dict:
 
 
 def start_node(domain: int, log_path: Path, params: dict | None = None,
-               module: str = "flame_sim.node", ros_args=()) -> subprocess.Popen:
+               module: str = "flame_sim.ros.node", ros_args=()) -> subprocess.Popen:
     """The node as a child process (fork+exec), stdout and stderr to log_path."""
     args = [sys.executable, "-m", module, "--ros-args", *ros_args]
     for key, value in (params or {}).items():

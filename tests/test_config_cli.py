@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from flame_sim.config import SCENE_NAMES, SceneError, load_scene
+from flame_sim.engine.config import SCENE_NAMES, SceneError, load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 FLAME_SIM = str(ROOT / ".venv" / "bin" / "flame-sim")
@@ -54,7 +54,8 @@ def test_broken_yaml_and_unknown_scene(tmp_path):
 
 
 def test_engine_imports_no_ros_rerun_or_mcap():
-    code = ("import sys, flame_sim.simulation, flame_sim.config, flame_sim.cli, flame_sim.colors;"
+    code = ("import sys, flame_sim.engine.simulation, flame_sim.engine.config, flame_sim.cli, "
+            "flame_sim.sensors.colors;"
             "bad = [m for m in ('rclpy', 'rerun', 'mcap', 'mcap_ros2') if m in sys.modules];"
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

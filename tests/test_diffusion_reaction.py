@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from engine_helpers import QUIET, scene
-from flame_sim.simulation import Simulation
+from flame_sim.engine.simulation import Simulation
 
 
 @pytest.mark.parametrize("laplacian", ["mueller", "brookshaw"])

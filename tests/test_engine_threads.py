@@ -2,8 +2,8 @@
 import threading
 import time
 
-from flame_sim.config import load_scene
-from flame_sim.simulation import Simulation
+from flame_sim.engine.config import load_scene
+from flame_sim.engine.simulation import Simulation
 
 
 def test_advance_releases_the_gil():

@@ -4,8 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from flame_sim.kernels import kernel_coefficients
-from flame_sim.neighbors import brute_force_neighbors
+from flame_sim.engine.kernels import kernel_coefficients
+from flame_sim.engine.neighbors import brute_force_neighbors
 from engine_helpers import neighbor_lists
 
 

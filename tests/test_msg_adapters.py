@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
 import msg_adapters as ma
-from flame_sim.colors import blackbody_rgb8
+from flame_sim.sensors.colors import blackbody_rgb8
 
 FLOAT32 = 7
 

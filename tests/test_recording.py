@@ -20,8 +20,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 import msg_adapters as ma
-from flame_sim.colors import blackbody_rgb8
-from flame_sim.recording import McapRecorder
+from flame_sim.sensors.colors import blackbody_rgb8
+from flame_sim.io.recording import McapRecorder
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from flame_sim.colors import RAMP_MAX_K, RAMP_MIN_K, blackbody_rgb, blackbody_rgb8, opacity
-from flame_sim.render import Camera, FlameRenderer, sprite_kernel, to_rgb8
+from flame_sim.sensors.colors import RAMP_MAX_K, RAMP_MIN_K, blackbody_rgb, blackbody_rgb8, opacity
+from flame_sim.io.render import Camera, FlameRenderer, sprite_kernel, to_rgb8
 
 REPO = Path(__file__).resolve().parents[1]
 SPACING = 0.003
@@ -130,7 +130,7 @@ def test_cli_render_and_animation_of_a_real_run(tmp_path):
 
 
 def test_render_sink_keeps_only_what_the_outputs_need(tmp_path):
-    from flame_sim.render import RenderSink
+    from flame_sim.io.render import RenderSink
 
     class Small(RenderSink):
         GIF_MAX_FRAMES = 4

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import msg_adapters as ma
-from flame_sim.recording import McapRecorder
+from flame_sim.io.recording import McapRecorder
 from test_recording import assert_rrd_holds_the_contract, flame_sim_run, rrd_contents, run_env
 
 REPO = Path(__file__).resolve().parents[1]

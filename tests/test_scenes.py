@@ -2,8 +2,8 @@
 import numpy as np
 import pytest
 
-from flame_sim.config import load_scene
-from flame_sim.simulation import Simulation
+from flame_sim.engine.config import load_scene
+from flame_sim.engine.simulation import Simulation
 
 
 def _series(name, duration, every=0.1, **over):

@@ -5,8 +5,8 @@ import pytest
 
 import oracles
 from engine_helpers import QUIET, run_passes, scene
-from flame_sim.simulation import Simulation, lattice_mass
-from flame_sim.model import ModelParameters
+from flame_sim.engine.simulation import Simulation, lattice_mass
+from flame_sim.engine.model import ModelParameters
 
 
 def _cloud(seed, n=300, spacing=0.003):

@@ -40,8 +40,8 @@ from std_srvs.srv import SetBool, Trigger
 
 import msg_adapters as ma
 from flame_sim.cli import _config_overrides
-from flame_sim.config import DEFAULT_SCENE, SceneError, load_scene
-from flame_sim.model import FIELDS, ParameterError
+from flame_sim.engine.config import DEFAULT_SCENE, SceneError, load_scene
+from flame_sim.engine.model import FIELDS, ParameterError
 
 NODE_NAME = "flame_sim"
 POINTS_TOPIC = "flame/points"
@@ -324,7 +324,7 @@ class FlameSimNode(Node):
         self.publish_rate_hz = float(self.get_parameter("publish_rate_hz").value)
         self.real_time_factor = float(self.get_parameter("real_time_factor").value)
 
-        from flame_sim.simulation import Simulation
+        from flame_sim.engine.simulation import Simulation
         self.sim = Simulation(self.scene, seed=int(self.get_parameter("seed").value))
         # recorders before the first step: a spawned viewer starts before numba's threads
         self.recorder = self._open_mcap(self.get_parameter("mcap_path").value)
@@ -432,9 +432,9 @@ class FlameSimNode(Node):
         if not path:
             return None
         try:
-            from flame_sim.recording import McapRecorder
+            from flame_sim.io.recording import McapRecorder
             try:
-                from flame_sim.recording import SCENE_METADATA, scene_metadata
+                from flame_sim.io.recording import SCENE_METADATA, scene_metadata
                 meta = {SCENE_METADATA: scene_metadata(self.sim, self.frame_id)}
             except ImportError:  # older recording module: no scene record for replay
                 meta = None
@@ -449,7 +449,7 @@ class FlameSimNode(Node):
         if not target:
             return None
         try:
-            from flame_sim.recording import RerunSink
+            from flame_sim.io.recording import RerunSink
             return RerunSink.from_target(target)
         except Exception as exc:
             self.get_logger().error(f"rerun {target!r}: viewer disabled: {exc!r}")

@@ -15,7 +15,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from flame_sim.colors import blackbody_rgb8
+from flame_sim.sensors.colors import blackbody_rgb8
 
 from . import frame_statistics, signals
 

@@ -1,7 +1,8 @@
 """Offline flame renderer after paper 5.5 (numpy only; Pillow writes the files).
 
 Only flame particles are drawn, as point sprites with an opaque centre: colour from the
-black-body ramp (flame_sim.colors, 3000 K white), opacity proportional to temperature. Sprites
+black-body ramp (flame_sim.sensors.colors, 3000 K white), opacity proportional to temperature.
+Sprites
 are emissive and composited additively in linear light over a black background, then tone
 mapped (1 - exp(-E)) so dense, hot cores saturate towards white. Solid particles are drawn as
 opaque grey discs that hide the flame behind them. Motion blur blends the previous output
@@ -17,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .colors import blackbody_rgb, opacity
+from ..sensors.colors import blackbody_rgb, opacity
 
 DEFAULT_BLUR = 0.5        # share of the previous frame kept (paper 5.5: "a fixed ratio")
 DEFAULT_EXPOSURE = 1.2

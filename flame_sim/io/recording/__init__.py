@@ -35,7 +35,7 @@ def frame_statistics(sim) -> dict:
 
 
 def __getattr__(name):
-    # lazy, so `from flame_sim.recording import McapRecorder` does not load rerun and back
+    # lazy, so `from flame_sim.io.recording import McapRecorder` does not load rerun and back
     if name == "McapRecorder":
         from .mcap_writer import McapRecorder
         return McapRecorder
@@ -139,7 +139,7 @@ def open_sinks(args, sim) -> list:
             with signals.critical():
                 sinks.append(RerunSink.from_target(target))
         if getattr(args, "render", None) or getattr(args, "animation", None):
-            from flame_sim.render import RenderSink
+            from flame_sim.io.render import RenderSink
             with signals.critical():
                 sinks.append(RenderSink.for_sim(sim, args.render,
                                                 getattr(args, "animation", None)))

@@ -223,8 +223,8 @@ def to_rerun(recording: Recording, target: str) -> dict:
     from rclpy.serialization import deserialize_message
 
     import msg_adapters as ma
-    from flame_sim.colors import blackbody_rgb8
-    from flame_sim.recording.rerun_sink import RerunSink
+    from flame_sim.sensors.colors import blackbody_rgb8
+    from flame_sim.io.recording.rerun_sink import RerunSink
 
     scene = recording.scene()
     spacing = float(scene.get("particle_spacing_m", 0.003))
@@ -282,7 +282,7 @@ def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
         cloud = ma.flame_from_pointcloud(msg)
         rgb = cloud.rgb8
         if rgb is None and cloud.temperature is not None:
-            from flame_sim.colors import blackbody_rgb8
+            from flame_sim.sensors.colors import blackbody_rgb8
             rgb = blackbody_rgb8(cloud.temperature)
         sink.log_flame(cloud.positions, rgb, 0.5 * spacing)
         frames += 1
@@ -300,6 +300,6 @@ def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
             sink.set_time(log_time / 1e9, step)
         if "dt_s" in values:
             values["dt_ms"] = 1e3 * float(values["dt_s"])
-        from flame_sim.recording.rerun_sink import STATS_KEYS
+        from flame_sim.io.recording.rerun_sink import STATS_KEYS
         sink.log_stats({k: values[k] for k in STATS_KEYS if k in values})
     return step, frames

@@ -1,0 +1,1 @@
+"""What robots see and feel, computed from the simulation state (numpy + numba, no ROS)."""
