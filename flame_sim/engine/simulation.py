@@ -655,6 +655,17 @@ class Simulation:
         return (f.x[:n][m].astype(np.float64), f.T[:n][m].astype(np.float64),
                 f.F[:n][m].astype(np.float64))
 
+    def gas_particles(self):
+        """Copies of every simulated gas particle (flame or not; no solids, no ghost air):
+        positions (k,3), velocities (k,3), T (k,), F (k,), density (k,). What sensors and
+        read-outs interpolate from (each carries mass `self.mass`)."""
+        n = self.n
+        f = self.fields
+        m = f.solid[:n] == -1
+        return (f.x[:n][m].astype(np.float64), f.v[:n][m].astype(np.float64),
+                f.T[:n][m].astype(np.float64), f.F[:n][m].astype(np.float64),
+                f.rho[:n][m].astype(np.float64))
+
     def solid_positions(self, name: str) -> np.ndarray:
         body = self._body(name)
         return posed_points(body.local, body.position, body.orientation)
