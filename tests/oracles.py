@@ -61,3 +61,10 @@ def fuel_rate(x, rho, T, F, m, h, k_f, kind="mueller"):
     w = laplacian_weights(x, h, kind)
     t_pair = 0.5 * (T[:, None] + T[None, :])
     return k_f * (t_pair * (F[None, :] - F[:, None]) * m / rho[None, :] * w).sum(1)
+
+
+def heat_rate_symmetric(x, rho, T, m, h, k_h, kind="mueller"):
+    """Physical model: dT_i/dt = k_h sum_j 2 m / (rho_i + rho_j) (T_j - T_i) w_ij."""
+    w = laplacian_weights(x, h, kind)
+    vol = 2 * m / (rho[:, None] + rho[None, :])
+    return k_h * (vol * (T[None, :] - T[:, None]) * w).sum(1)

@@ -63,8 +63,8 @@ def test_reaction_conserves_T_plus_ratio_F_and_matches_closed_form():
     assert T == pytest.approx(T_exact, rel=1e-3)
 
 
-def test_reaction_error_falls_with_dt():
+def test_reaction_is_exact_at_any_dt():
+    # integrated in closed form (issue 9): no reaction limit on the step, no dt error
     exact = _closed_form(0.02, 1.0, 3000.0, 900.0, 0.5, 0.02)[1]
-    errors = [abs(_zero_d_cell(dt=dt)[1] - exact) for dt in (4e-4, 2e-4, 1e-4)]
-    assert errors[0] > errors[1] > errors[2]
-    assert errors[0] / errors[2] == pytest.approx(4.0, rel=0.3)  # first order (Euler)
+    for dt in (4e-3, 1e-3, 1e-4):
+        assert _zero_d_cell(dt=dt)[1] == pytest.approx(exact, rel=1e-9)

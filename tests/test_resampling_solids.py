@@ -4,7 +4,8 @@ import pytest
 
 from engine_helpers import QUIET, scene
 from flame_sim.engine.model import ParameterError
-from flame_sim.engine.simulation import C_N, Simulation
+from flame_sim.engine.layout import C_N
+from flame_sim.engine.simulation import Simulation
 
 FLAME_BLOCK = {"center": [0, 0, 0], "size": [0.015, 0.015, 0.015], "temperature_k": 1200.0,
                "fuel": 0.5}

@@ -15,7 +15,8 @@ _PACKAGE = Path(__file__).resolve().parent
 _STAMP = "engine_sources.sha256"
 # the modules with compiled code (front ends are left out: editing them needs no recompile)
 _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resampling.py",
-             "simulation.py", "particles.py", "threads.py")
+             "simulation.py", "particles.py", "threads.py", "layout.py", "step.py",
+             "ghost_air.py", "models/paper.py", "models/physical.py")
 
 
 def _cache_dirs():
@@ -24,10 +25,11 @@ def _cache_dirs():
     root = os.environ.get("NUMBA_CACHE_DIR")
     if not root:
         cache = _PACKAGE / "__pycache__"
-        return [cache], cache / _STAMP
+        return [cache, _PACKAGE / "models" / "__pycache__"], cache / _STAMP
     root = Path(root)
     tag = hashlib.sha1(str(_PACKAGE).encode()).hexdigest()[:12]
-    dirs = list(root.glob(_PACKAGE.name + "_*")) + [root / str(_PACKAGE).lstrip(os.sep)]
+    dirs = [d for d in root.rglob("*") if d.is_dir() and "flame_sim" in str(d)]
+    dirs.append(root / str(_PACKAGE).lstrip(os.sep))
     return dirs, root / f"{_PACKAGE.name}_{tag}_{_STAMP}"
 
 

@@ -1,7 +1,9 @@
-"""The flame extension of SPH: flame test, diffusions, reaction, buoyancy (paper 4.3-4.7).
+"""The flame extension of SPH: flame test, diffusions, reaction, buoyancy (paper 4.3-4.7), and
+the physical model's replacements for some of them (conservative exchange, Archimedes buoyancy,
+a fuel-oxidiser reaction bounded by the adiabatic flame temperature).
 
-Pair terms are inlined into the fused neighbour pass of `sph.interaction_pass`; the per-particle
-terms are applied by `simulation.integrate`. Each has a numpy O(N^2) twin in tests/oracles.py.
+Pair terms are inlined into the fused neighbour passes of engine/models/; the per-particle terms
+are applied where those passes integrate. Each has a numpy twin in tests/oracles.py.
 """
 import math
 
@@ -67,3 +69,76 @@ def wind_relaxation_factor(dt, tau):
     if tau <= 0.0:
         return 1.0
     return math.exp(-dt / tau)
+
+
+@njit(inline="always", cache=True)
+def paper_reaction_burnt(T, F, k_rs, k_cf, k_pt, dt):
+    """Fuel burnt over dt by the paper's reaction (4.7), integrated exactly: S = k_rs T F,
+    dF/dt = -k_cf S, dT/dt = k_pt S keep C = T + (k_pt/k_cf) F fixed, so
+    dF/dt = -k_cf k_rs F (C - a F) (a = k_pt/k_cf) is logistic, with the solution
+    F(t) = C F0 / (a F0 + T0 e^(C k t)). Stable for any dt: no reaction limit on the step."""
+    if F <= 0.0 or T <= 0.0 or k_rs <= 0.0:
+        return 0.0
+    a = k_pt / k_cf
+    c = T + a * F
+    arg = min(c * k_cf * k_rs * dt, 700.0)
+    grow = math.expm1(arg)
+    return F * T * grow / (a * F + T * (1.0 + grow))
+
+
+@njit(inline="always", cache=True)
+def burning_fuel_burnt(F, Y, k_burn, stoich, dt):
+    """Fuel burnt over dt where fuel meets air (physical model): dF/dt = -k_b F Y and
+    dY/dt = -s k_b F Y, a one-step irreversible reaction fuel + s air -> products, second order
+    (Williams, "Combustion Theory", ch. 1; the mixing-limited "burn what meets" of Burke and
+    Schumann 1928 when k_b is large). D = Y - s F is conserved, so it integrates exactly:
+    F(t) = D F0 / (Y0 e^(D k t) - s F0). Stable for any dt."""
+    if F <= 0.0 or Y <= 0.0 or k_burn <= 0.0:
+        return 0.0
+    d = Y - stoich * F
+    arg = d * k_burn * dt
+    if abs(arg) < 1e-12:  # stoichiometric: F(t) = F0 / (1 + s k F0 t)
+        kt = k_burn * dt
+        return F * Y * kt / (1.0 + Y * kt)
+    grow = math.expm1(min(arg, 700.0))
+    return F * Y * grow / (d + Y * grow)
+
+
+@njit(inline="always", cache=True)
+def cap_at_adiabatic(burnt, T, heat_per_fuel, t_cap):
+    """Limit the fuel burnt so that T + q dF stays at or below the adiabatic flame temperature
+    (about 2,250 K for paraffin in air; Turns, "An Introduction to Combustion", ch. 2):
+    near it, dissociation of the products absorbs the heat. The oxidiser coupling keeps
+    mixtures below it anyway (T + (q/s) Y is conserved by the reaction and mixed like T); the
+    cap is the guarantee for gas preheated by a hot solid."""
+    room = (t_cap - T) / heat_per_fuel
+    if room <= 0.0:
+        return 0.0
+    return min(burnt, room)
+
+
+@njit(inline="always", cache=True)
+def inject_fuel(F, Y, alpha):
+    """Mix a fraction alpha of pure fuel vapour into a particle of fixed mass (physical model's
+    source): the fuel displaces that fraction of its contents, so F + Y stays <= 1."""
+    return F + alpha * (1.0 - F), Y * (1.0 - alpha)
+
+
+@njit(inline="always", cache=True)
+def archimedes_buoyancy(T, t_amb, g):
+    """Net upward acceleration of a parcel at T in ambient air at T_amb at equal pressure:
+    g (rho_amb - rho) / rho = g (1 - T_amb / T) (ideal gas; REFERENCE_DATA.md 'Buoyancy').
+    No free parameter; it replaces k_buo (T - T_amb) in the physical model."""
+    if T <= 0.0:
+        return 0.0
+    return g * (1.0 - t_amb / T)
+
+
+@njit(inline="always", cache=True)
+def symmetric_pair_volume(mass, rho_i, rho_j):
+    """The pair weight 2 m / (rho_i + rho_j) of a conservative SPH diffusion (the symmetric
+    form of Cleary and Monaghan 1999, J. Comput. Phys. 148, with the mean of the two
+    densities): the same for (i, j) and (j, i), so with equal masses what i gains j loses and
+    the exchange alone conserves heat and fuel to rounding. The paper's m_j / rho_j is not
+    symmetric where density varies (issue 8 measured 17 % of the heat lost to it)."""
+    return 2.0 * mass / (rho_i + rho_j)

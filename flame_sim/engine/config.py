@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .model import FIELDS, ModelParameters, ParameterError, coerce
+from .model import FIELDS, MODEL_DEFAULTS, MODELS, ModelParameters, ParameterError, coerce
 from .solids import SHAPES
 
 SCENE_NAMES = ("candle", "burner", "merge", "passing_plate", "wind")
@@ -55,6 +55,7 @@ class SolidSpec:
     kinematic: bool = False
     hollow: bool = True
     path: Keyframes | None = None
+    heat_release_w: float = 0.0   # physical model: the fuel it releases, as heat (W)
 
 
 @dataclass(frozen=True)
@@ -149,7 +150,9 @@ def _solid(data, key) -> SolidSpec:
         orientation_xyzw=orientation,
         kinematic=bool(data.get("kinematic", path is not None)),
         hollow=bool(data.get("hollow", True)),
-        path=path)
+        path=path,
+        heat_release_w=_number(data.get("heat_release_w", 0.0), f"{key}.heat_release_w",
+                               0.0, 1e8))
 
 
 def parse_scene(data, source: str = "scene", overrides: dict | None = None) -> Scene:
@@ -162,24 +165,9 @@ def parse_scene(data, source: str = "scene", overrides: dict | None = None) -> S
 
 def _parse_scene(data, overrides) -> Scene:
     allowed = {"name", "description", "parameters", "solids", "wind", "duration_s",
-               "frame_rate_hz", "gas_block"}
+               "frame_rate_hz", "gas_block"} | {f"{m}_parameters" for m in MODELS}
     _check_keys(data, allowed, ("name",), "")
-    params = dict(data.get("parameters") or {})
-    if not isinstance(params, dict):
-        raise SceneError("parameters: expected a mapping")
-    params.update(overrides)
-    values = {}
-    for k, v in params.items():
-        if k not in FIELDS:
-            raise SceneError(f"parameters.{k}: unknown parameter")
-        try:
-            values[k] = coerce(k, v)
-        except ParameterError as exc:
-            raise SceneError(f"parameters.{exc}") from None
-    try:
-        parameters = ModelParameters(**values)
-    except ParameterError as exc:
-        raise SceneError(f"parameters.{exc}") from None
+    parameters = _parameters(data, overrides)
     solids_data = data.get("solids") or []
     if not isinstance(solids_data, list):
         raise SceneError("solids: expected a list")
@@ -205,6 +193,37 @@ def _parse_scene(data, overrides) -> Scene:
         duration_s=_number(data.get("duration_s", 3.0), "duration_s", 0.0, 1e6),
         frame_rate_hz=_number(data.get("frame_rate_hz", 30.0), "frame_rate_hz", 0.1, 1e4),
         gas_block=gas)
+
+
+def _parameter_block(data, key) -> dict:
+    block = data.get(key) or {}
+    if not isinstance(block, dict):
+        raise SceneError(f"{key}: expected a mapping")
+    return block
+
+
+def _parameters(data, overrides) -> ModelParameters:
+    """Model defaults, then the scene's `parameters`, then its block for the chosen model
+    (`paper_parameters` or `physical_parameters`: a calibration that only suits one model),
+    then the overrides (CLI --config, node parameters)."""
+    common = _parameter_block(data, "parameters")
+    model = overrides.get("model", common.get("model", "physical"))
+    if model not in MODEL_DEFAULTS:
+        raise SceneError(f"parameters.model: must be one of {list(MODELS)}, got {model!r}")
+    params = {**MODEL_DEFAULTS[model], **common, **_parameter_block(data, f"{model}_parameters"),
+              **overrides, "model": model}
+    values = {}
+    for k, v in params.items():
+        if k not in FIELDS:
+            raise SceneError(f"parameters.{k}: unknown parameter")
+        try:
+            values[k] = coerce(k, v)
+        except ParameterError as exc:
+            raise SceneError(f"parameters.{exc}") from None
+    try:
+        return ModelParameters(**values)
+    except ParameterError as exc:
+        raise SceneError(f"parameters.{exc}") from None
 
 
 def scene_path(name: str) -> Path:

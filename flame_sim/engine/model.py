@@ -23,12 +23,18 @@ def _p(default, unit, description, lo=None, hi=None, choices=None, runtime=True)
 
 LAPLACIANS = ("mueller", "brookshaw")
 PRECISIONS = ("float64", "float32")
+MODELS = ("physical", "paper")
 
 
 @dataclass(frozen=True)
 class ModelParameters:
-    """Every coefficient of MODEL.md, in SI. Defaults are the candle calibration (README)."""
+    """Every coefficient of MODEL.md, in SI. Defaults are the physical model's candle
+    calibration (README); `for_model('paper')` gives the paper model's (MODEL_DEFAULTS)."""
 
+    # --- which model (engine/models/): fixed for a run ---
+    model: str = _p("physical", "", "'physical' (conservative, heat release as input, ghost "
+                    "air; the default) or 'paper' (the paper's model as published)",
+                    choices=MODELS, runtime=False)
     # --- resolution (fixed for a run: changing it needs a reset) ---
     particle_spacing_m: float = _p(0.003, "m", "particle spacing d (one particle diameter)",
                                    1e-4, 1.0, runtime=False)
@@ -42,14 +48,17 @@ class ModelParameters:
     sound_speed_m_s: float = _p(4.0, "m/s", "numerical sound speed c; stiffness k = c^2",
                                 0.05, 1000.0)
     kinematic_viscosity_m2_s: float = _p(5e-4, "m^2/s", "viscosity nu = mu / rho_0", 0.0, 10.0)
-    clamp_negative_pressure: bool = _p(True, "", "p = max(0, k (rho - rho_0)) against tensile "
-                                       "clumping at the cloud's free surface")
+    clamp_negative_pressure: bool = _p(False, "", "p = max(0, k (rho - rho_0)) against tensile "
+                                       "clumping at a free surface (the paper model's; the "
+                                       "physical model's ghost air leaves no free surface)")
     # --- flame extension (MODEL.md 2, paper 4.3-4.7) ---
     ambient_temperature_k: float = _p(300.0, "K", "T_amb of buoyancy and of new particles",
                                       1.0, 2000.0)
     ignition_temperature_k: float = _p(600.0, "K", "flame particle test: T > T_ignite",
                                        1.0, 1e5)
-    min_flame_fuel: float = _p(0.05, "1", "flame particle test: F > F_min", 0.0, 1e3)
+    min_flame_fuel: float = _p(0.005, "1", "flame particle test: F > F_min (paper model 0.05; "
+                               "the physical model's fuel burns where it meets air, so less "
+                               "of it is left to show)", 0.0, 1e3)
     buoyancy_k_buo: float = _p(0.012, "m/s^2/K", "k_buo: buoyant acceleration per kelvin "
                                "above T_amb (paper 4.4, read as an acceleration)", 0.0, 10.0)
     heat_diffusivity_k_h: float = _p(3.0e-4, "m^2/s", "k_h of heat diffusion (paper 4.5)",
@@ -62,8 +71,21 @@ class ModelParameters:
     laplacian: str = _p("mueller", "", "Laplacian of the diffusions: 'mueller' (the paper's "
                         "viscosity-kernel Laplacian) or 'brookshaw' (Brookshaw 1985)",
                         choices=LAPLACIANS)
-    gas_heat_capacity_j_kg_k: float = _p(1200.0, "J/(kg K)", "c_p of the flame gas, for the heat "
-                                         "release rate Q only", 1.0, 1e5)
+    gas_heat_capacity_j_kg_k: float = _p(1350.0, "J/(kg K)", "c_p of the flame gas: the heat "
+                                         "books and Q (paper model: Q only)", 1.0, 1e5)
+    # --- the physical model (engine/models/physical.py) ---
+    gravity_m_s2: float = _p(9.81, "m/s^2", "g of Archimedes buoyancy g (1 - T_amb/T)",
+                             0.0, 100.0)
+    heat_of_combustion_j_kg: float = _p(43.0e6, "J/kg", "heat released per kg of fuel "
+                                        "(paraffin: 43 MJ/kg, REFERENCE_DATA.md)", 1e3, 1e9)
+    stoichiometric_air_fuel_ratio: float = _p(15.0, "1", "kg of air that burns 1 kg of fuel "
+                                              "(paraffin about 15)", 0.1, 100.0)
+    burning_rate_k_b: float = _p(300.0, "1/s", "k_b of dF/dt = -k_b F Y where T > T_ignite "
+                                 "(fuel meets air)", 0.0, 1e7)
+    adiabatic_flame_temperature_k: float = _p(2250.0, "K", "ceiling of the gas temperature "
+                                              "(paraffin in air about 2,250 K)", 300.0, 5000.0)
+    ghost_air_enabled: bool = _p(True, "", "a shell of ghost air around the gas (physical "
+                                 "model): the ambient that pushes back")
     # --- resampling (paper 5.2) ---
     resampling_enabled: bool = _p(True, "", "add and delete particles around the flame (paper "
                                   "5.2); off keeps a fixed set of particles, for studies")
@@ -96,6 +118,13 @@ class ModelParameters:
     def support_radius_m(self) -> float:
         return self.particle_spacing_m * self.smoothing_ratio
 
+    @classmethod
+    def for_model(cls, model: str = "physical", **values) -> "ModelParameters":
+        """The defaults of `model` (MODEL_DEFAULTS over the field defaults), then `values`."""
+        if model not in MODEL_DEFAULTS:
+            raise ParameterError(f"model: must be one of {list(MODELS)}, got {model!r}")
+        return cls(**{**MODEL_DEFAULTS[model], "model": model, **values})
+
     def replace(self, **changes) -> "ModelParameters":
         """A validated copy; an unknown key or bad value raises ParameterError naming it."""
         for key in changes:
@@ -108,6 +137,14 @@ class ModelParameters:
 
 
 FIELDS = {f.name: f for f in dataclasses.fields(ModelParameters)}
+
+# Per-model defaults over the field defaults: the paper model keeps the first version's
+# calibration (its numbers unchanged), the physical model is the dataclass's own.
+MODEL_DEFAULTS = {
+    "physical": {},
+    "paper": {"clamp_negative_pressure": True, "gas_heat_capacity_j_kg_k": 1200.0,
+              "min_flame_fuel": 0.05},
+}
 
 
 def check_value(name: str, value):

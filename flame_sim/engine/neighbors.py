@@ -2,37 +2,39 @@
 
 Cells of size h are virtual: integer cell coordinates are hashed into a table of 2^k buckets, so
 no domain is declared and a flame may drift anywhere. Particles are counting-sorted by bucket
-(`sort_by_cell`), every per-particle field is then permuted together by the caller, and a
-fixed-width neighbour list is filled (`fill_neighbor_lists`). Different cells that share a
-bucket are told apart by the stored cell coordinates, so no pair is visited twice.
+(`sort_by_cell`) and the caller gathers every per-particle field into that order. No neighbour
+lists are built: each pass scans, for particle i, the nine rows of three cells around its cell
+(`row_first_bucket`, `row_ranges`), which are nine runs of consecutive buckets, i.e. nine
+contiguous index ranges of the sorted arrays (the approach of the project's numba yardstick and
+of most GPU SPH codes).
 
-The bucket of a cell is its linear index over the cloud's current bounding box of cells,
-modulo the table size: key = (ix - ox) + sx (iy - oy) + sx sy (iz - oz), with strides sx, sy
-powers of two just above the box's extents. For a compact cloud this is collision-free and
-lexicographic, so the particles of neighbouring rows sit close in memory; for clusters far apart
-the keys wrap around and merely collide (told apart by the cell check). Either way the three
-cells of a row that a neighbourhood touches are three consecutive buckets, scanned as one range
-(9 ranges per particle instead of 27 scattered lookups). The `layout` array carries
-[mask, ox, oy, oz, sx, sx*sy] from the sort to the searches.
+The bucket of a cell is its linear index over the cloud's bounding box of cells, modulo the table
+size: key = (ix - ox) + sx (iy - oy) + sx sy (iz - oz), sx and sy powers of two at least 3 above
+the box's extents. For clusters far apart the strides are large odd numbers instead. Either way
+`sort_by_cell` checks that the 27 cells around any cell fall into 27 different buckets, so a
+scan visits every particle at most once and the distance test alone decides: a particle of
+another cell that shares a bucket is farther than h (cells are h wide). The `layout` array
+carries [mask, ox, oy, oz, sx, sx*sy] from the sort to the scans.
 """
 import numpy as np
-from numba import njit, prange
-
-from .threads import PARALLEL
+from numba import njit
 
 # Bounds of the cell coordinates so that a hash never overflows; 2^40 cells of h.
 _CELL_LIMIT = 1 << 40
+_MAX_STRIDE = 1 << 10  # beyond a box this wide (in cells), keys wrap: correct, less local
+# Odd strides for clusters far apart; tried in turn until the 9 rows of a neighbourhood fall
+# into distinct buckets (a fixed, deterministic list).
+_ODD_STRIDES = ((19349663, 83492791), (73856093, 19349669), (2654435761, 805459861),
+                (1000003, 998244353))
 
 
 def table_size_for(n: int) -> int:
-    """Power-of-two bucket count, at least twice the particle count."""
+    """Power-of-two bucket count, at least four times the particle count (the sort uses up
+    to that many buckets to keep a compact cloud's keys collision-free)."""
     size = 64
-    while size < 2 * n:
+    while size < 4 * n:
         size *= 2
     return size
-
-
-_MAX_STRIDE = 1 << 10  # beyond a box this wide (in cells), keys wrap: correct, less local
 
 
 @njit(inline="always", cache=True)
@@ -43,11 +45,63 @@ def cell_hash(ix, iy, iz, layout):
 
 
 @njit(inline="always", cache=True)
+def row_first_bucket(cx, cy, cz, row, layout):
+    """Bucket of cell (cx - 1, cy + dy, cz + dz) for row = 3 (dz + 1) + (dy + 1), 0..8: the
+    first of the three consecutive buckets that hold that row of the neighbourhood."""
+    dz = row // 3 - 1
+    dy = row % 3 - 1
+    return cell_hash(cx - 1, cy + dy, cz + dz, layout)
+
+
+@njit(inline="always", cache=True)
+def row_ranges(first, mask, bucket_start):
+    """Index ranges [lo1, hi1) and [lo2, hi2) of the three buckets first..first+2; the second
+    is empty unless the three wrap around the end of the table."""
+    if first + 2 <= mask:
+        return bucket_start[first], bucket_start[first + 3], 0, 0
+    return bucket_start[first], bucket_start[mask + 1], 0, bucket_start[first + 2 - mask]
+
+
+@njit(inline="always", cache=True)
+def range_index(t, lo1, len1, lo2):
+    """The t-th index of the two ranges of `row_ranges` taken one after the other."""
+    return lo1 + t if t < len1 else lo2 + t - len1
+
+
+@njit(inline="always", cache=True)
 def _stride(extent):
-    s = 1
+    s = 4
     while s < extent + 3 and s < _MAX_STRIDE:
         s *= 2
     return s
+
+
+@njit(cache=True)
+def _rows_distinct(layout):
+    """True when the 9 rows around any cell start at buckets at least 3 apart (mod M), so the
+    27 cells of a neighbourhood occupy 27 different buckets."""
+    m = layout[0] + 1
+    for a in range(9):
+        for b in range(a + 1, 9):
+            d = ((a % 3 - b % 3) * layout[4] + (a // 3 - b // 3) * layout[5]) % m
+            if d < 0:
+                d += m
+            if d < 3 or d > m - 3:
+                return False
+    return True
+
+
+@njit(cache=True)
+def cell_of(x, inv_cell, out):
+    """Integer cell coordinates of position x (clamped so the conversion stays defined for
+    absurd coordinates), written into out[0:3]."""
+    for k in range(3):
+        c = np.floor(x[k] * inv_cell)
+        if c > _CELL_LIMIT:
+            c = _CELL_LIMIT
+        elif c < -_CELL_LIMIT:
+            c = -_CELL_LIMIT
+        out[k] = np.int64(c)
 
 
 @njit(cache=True)
@@ -55,44 +109,41 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
     """Counting sort of particles 0..n-1 by hashed cell (Green 2008).
 
     Writes per particle its integer cell (in the new order, into `cell`), the bucket offsets
-    `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the layout array
-    the searches need (M, a power of two of at least 2n, follows the particle count, not the
-    capacity). tmp_cell (n,3) and fill (M) are scratch buffers, so a step allocates nothing
-    but the 6-element layout.
+    `bucket_start[0..M]`, and `order` with new_index -> old_index; returns the layout array the
+    scans need. M is a power of two between 2n and the allocated table, as small as keeps a
+    compact cloud's keys collision-free. tmp_cell (n,3) and fill (M) are scratch buffers.
     """
-    m = 64
-    while m < 2 * n:
-        m *= 2
-    for b in range(m + 1):
-        bucket_start[b] = 0
+    allocated = fill.shape[0]
     lo = np.full(3, _CELL_LIMIT, dtype=np.int64)
     hi = np.full(3, -_CELL_LIMIT, dtype=np.int64)
     for i in range(n):
+        cell_of(x[i], inv_cell, tmp_cell[i])
         for k in range(3):
-            c = np.floor(x[i, k] * inv_cell)
-            # clamp keeps the integer conversion defined for absurd coordinates
-            if c > _CELL_LIMIT:
-                c = _CELL_LIMIT
-            elif c < -_CELL_LIMIT:
-                c = -_CELL_LIMIT
-            tmp_cell[i, k] = np.int64(c)
             lo[k] = min(lo[k], tmp_cell[i, k])
             hi[k] = max(hi[k], tmp_cell[i, k])
     layout = np.empty(6, dtype=np.int64)
-    layout[0] = m - 1
     for k in range(3):
         # one empty cell of margin below the box, so that ix - 1 never goes below the origin
         layout[1 + k] = lo[k] - 1 if n > 0 else 0
-    sx = _stride(hi[0] - lo[0]) if n > 0 else 1
-    sy = _stride(hi[1] - lo[1]) if n > 0 else 1
+    sx = _stride(hi[0] - lo[0]) if n > 0 else 4
+    sy = _stride(hi[1] - lo[1]) if n > 0 else 4
+    span = sx * sy * ((hi[2] - lo[2] + 3) if n > 0 else 1)
+    m = 64
+    while m < 2 * n or (m < span and 2 * m <= allocated):
+        m *= 2
+    layout[0] = m - 1
     layout[4] = sx
     layout[5] = sx * sy
-    if sx * sy >= m:
-        # a box this wide (clusters far apart) makes the z stride, a power of two, a multiple
-        # of the table size: every z layer (and with sx >= m every row) would alias onto the
-        # same buckets. Odd multipliers instead: a plain hash, still consecutive along x.
-        layout[4] = 19349663
-        layout[5] = 83492791
+    if not _rows_distinct(layout):
+        # a box this wide (clusters far apart) makes power-of-two strides alias whole layers
+        # onto the same buckets: odd strides instead, a plain hash still consecutive along x
+        for k in range(len(_ODD_STRIDES)):
+            layout[4] = _ODD_STRIDES[k][0] % m
+            layout[5] = _ODD_STRIDES[k][1] % m
+            if _rows_distinct(layout):
+                break
+    for b in range(m + 1):
+        bucket_start[b] = 0
     for i in range(n):
         b = cell_hash(tmp_cell[i, 0], tmp_cell[i, 1], tmp_cell[i, 2], layout)
         bucket_of[i] = b
@@ -115,72 +166,26 @@ def sort_by_cell(x, n, inv_cell, cell, bucket_start, order, bucket_of, tmp_cell,
 
 
 @njit(cache=True)
-def permute_rows(a, order, n, scratch):
-    """a[k] = a[order[k]] for k < n, for a 1-D or 2-D per-particle array (scratch: same shape)."""
-    for k in range(n):
-        scratch[k] = a[order[k]]
-    a[:n] = scratch[:n]
-
-
-@njit(cache=True)
-def fill_neighbor_lists(x, n, h, cell, bucket_start, layout, nbr, nbr_count):
-    """For each particle the indices j (j = i included) with |x_i - x_j| < h.
-
-    nbr is (capacity, K); a particle with more than K neighbours keeps the first K and
-    nbr_count holds its true count, so the caller can widen K and run again.
-    """
-    fill_neighbor_lists_of(x, n, h, cell, bucket_start, layout, np.ones(0, np.int8), nbr,
-                           nbr_count)
-
-
-@njit(parallel=PARALLEL, cache=True)
-def fill_neighbor_lists_of(x, n, h, cell, bucket_start, layout, wanted, nbr, nbr_count):
-    """As fill_neighbor_lists, for the particles with wanted[i] != 0 only (all if `wanted` is
-    empty); the others get a count of 0. They are still found as neighbours of the rest."""
+def neighbors_by_scan(x, n, h, cell, bucket_start, layout, i, out):
+    """Indices j (i included) within h of sorted particle i, by the same row scan the passes
+    use; returns their count (at most len(out) are stored). For tests and resampling."""
     h2 = h * h
-    width = nbr.shape[1]
     mask = layout[0]
-    everyone = wanted.shape[0] == 0
-    for i in prange(n):
-        if not everyone and wanted[i] == 0:
-            nbr_count[i] = 0
-            continue
-        cx = cell[i, 0]
-        cy = cell[i, 1]
-        cz = cell[i, 2]
-        xi0 = x[i, 0]
-        xi1 = x[i, 1]
-        xi2 = x[i, 2]
-        count = 0
-        for dz in range(-1, 2):
-            for dy in range(-1, 2):
-                oy = cy + dy
-                oz = cz + dz
-                first = cell_hash(cx - 1, oy, oz, layout)
-                # one range of three buckets, or three ranges where the table wraps around
-                pieces = 1 if first + 2 <= mask else 3
-                for piece in range(pieces):
-                    if pieces == 1:
-                        lo = bucket_start[first]
-                        hi = bucket_start[first + 3]
-                    else:
-                        b = (first + piece) & mask
-                        lo = bucket_start[b]
-                        hi = bucket_start[b + 1]
-                    for j in range(lo, hi):
-                        r0 = xi0 - x[j, 0]
-                        r1 = xi1 - x[j, 1]
-                        r2 = xi2 - x[j, 2]
-                        if r0 * r0 + r1 * r1 + r2 * r2 >= h2:
-                            continue
-                        # a bucket may also hold another row's cells: count j only from
-                        # the row it belongs to (the distance test first: it is cheaper)
-                        if cell[j, 1] != oy or cell[j, 2] != oz or abs(cell[j, 0] - cx) > 1:
-                            continue
-                        if count < width:
-                            nbr[i, count] = j
-                        count += 1
-        nbr_count[i] = count
+    count = 0
+    for row in range(9):
+        first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+        lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+        len1 = hi1 - lo1
+        for t in range(len1 + hi2 - lo2):
+            j = range_index(t, lo1, len1, lo2)
+            r0 = x[i, 0] - x[j, 0]
+            r1 = x[i, 1] - x[j, 1]
+            r2 = x[i, 2] - x[j, 2]
+            if r0 * r0 + r1 * r1 + r2 * r2 < h2:
+                if count < out.shape[0]:
+                    out[count] = j
+                count += 1
+    return count
 
 
 def brute_force_neighbors(x: np.ndarray, h: float):

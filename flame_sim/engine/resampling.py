@@ -1,8 +1,9 @@
 """Resampling (paper 5.2): particles only where the flame is.
 
-`collect` runs at the end of a resampling step and only records: deletion marks (5.2.2) and
-proposed additions (5.2.1). `apply` runs at the start of the next step, so no step changes its
-own particle set (the paper keeps pointers and applies them "at the head of the next step").
+`mark_deletions` and `propose_additions` run at the end of a resampling step and only record:
+deletion marks (5.2.2) and proposed additions (5.2.1). `apply` runs at the start of the next
+step, so no step changes its own particle set (the paper keeps pointers and applies them "at
+the head of the next step"). Ghost air (physical model) is never resampled: it is regenerated.
 """
 import math
 
@@ -10,7 +11,8 @@ import numpy as np
 from numba import njit
 
 from .combustion import is_flame
-from .neighbors import cell_hash, sort_by_cell
+from .neighbors import cell_hash, range_index, row_first_bucket, row_ranges, sort_by_cell
+from .particles import GAS, GHOST
 
 # A proposal closer than this fraction of the spacing to a particle or an earlier proposal is
 # a near-duplicate and is dropped.
@@ -20,12 +22,16 @@ _FALLBACK_DIRS = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
 
 
 @njit(cache=True)
-def mark_deletions(f, n):
+def mark_deletions(f, n, keep_fuel_above, t_ignite):
     """5.2.2: a gas particle with no flame particle among its neighbours (counted in the density
-    pass, self included) is deleted. Solids never are."""
+    pass, self included) is deleted. Solids never are; ghost air is regenerated instead. The
+    physical model spares gas that is still burning (hotter than T_ignite with more fuel than
+    keep_fuel_above), so that its fuel does not leave unburnt (the paper model passes infinity:
+    issue 8 measured 35 % of the wick's fuel deleted unburnt)."""
     marked = 0
     for i in range(n):
-        if f.solid[i] < 0 and f.flame_nbr[i] == 0:
+        burning = f.F[i] > keep_fuel_above and f.T[i] > t_ignite
+        if f.solid[i] == GAS and f.flame_nbr[i] == 0 and not burning:
             f.delete[i] = 1
             marked += 1
         else:
@@ -34,21 +40,44 @@ def mark_deletions(f, n):
 
 
 @njit(cache=True)
-def propose_additions(f, n, nbr, nbr_count, spacing, min_neighbors, t_ignite, f_min, step,
-                      pending):
-    """5.2.1: around each flame particle (solids included) with fewer than N_min neighbours, one
-    new particle one diameter out along the outward normal: x_i - d n_i/|n_i|, with v_i.
-    Proposals near an existing neighbour of i or an earlier proposal are dropped. A flame
-    particle with no neighbour has no normal: it gets a fixed direction, cycling per step."""
+def _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
+    """Is a gas or solid particle of the sorted state within the dedupe distance of (c0, c1,
+    c2)? Scans the neighbourhood of particle i (the candidate lies within h of it)."""
+    mask = layout[0]
+    for row in range(9):
+        first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+        lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+        len1 = hi1 - lo1
+        for t in range(len1 + hi2 - lo2):
+            j = range_index(t, lo1, len1, lo2)
+            if s.solid[j] == GHOST:
+                continue
+            e0 = s.x[j, 0] - c0
+            e1 = s.x[j, 1] - c1
+            e2 = s.x[j, 2] - c2
+            if e0 * e0 + e1 * e1 + e2 * e2 < dedupe2:
+                return True
+    return False
+
+
+@njit(cache=True)
+def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbors, t_ignite,
+                      f_min, step, pending):
+    """5.2.1: around each flame particle (solids included) with fewer than N_min gas or solid
+    neighbours, one new particle one diameter out along the outward normal: x_i - d n_i/|n_i|,
+    with v_i. A proposal near an existing particle or an earlier proposal is dropped. A flame
+    particle with no neighbour has no normal: it gets a fixed direction, cycling per step.
+    `f` is the state after the step, `s` (with the grid) the sorted state the step read."""
     dedupe = DEDUPE_FRACTION * spacing
     dedupe2 = dedupe * dedupe
-    width = nbr.shape[1]
     cap = pending.x.shape[0]
     count = 0
     for i in range(n):
         if count >= cap:
             break
-        if nbr_count[i] >= min_neighbors or not is_flame(f.T[i], f.F[i], t_ignite, f_min):
+        if f.solid[i] == GHOST or f.nbr_count[i] >= min_neighbors:
+            continue
+        if not is_flame(f.T[i], f.F[i], t_ignite, f_min):
             continue
         n0 = f.normal[i, 0]
         n1 = f.normal[i, 1]
@@ -66,16 +95,7 @@ def propose_additions(f, n, nbr, nbr_count, spacing, min_neighbors, t_ignite, f_
         c0 = f.x[i, 0] + spacing * d0
         c1 = f.x[i, 1] + spacing * d1
         c2 = f.x[i, 2] + spacing * d2
-        ok = True
-        for kk in range(min(nbr_count[i], width)):
-            j = nbr[i, kk]
-            e0 = f.x[j, 0] - c0
-            e1 = f.x[j, 1] - c1
-            e2 = f.x[j, 2] - c2
-            if e0 * e0 + e1 * e1 + e2 * e2 < dedupe2:
-                ok = False
-                break
-        if ok:
+        if not _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
             pending.x[count, 0] = c0
             pending.x[count, 1] = c1
             pending.x[count, 2] = c2
@@ -128,22 +148,29 @@ def _copy_particle(f, src, dst):
         f.v[dst, k] = f.v[src, k]
         f.acc[dst, k] = f.acc[src, k]
         f.normal[dst, k] = f.normal[src, k]
-    f.rho[dst] = f.rho[src]
-    f.p[dst] = f.p[src]
     f.T[dst] = f.T[src]
     f.F[dst] = f.F[src]
-    f.dTdt[dst] = f.dTdt[src]
-    f.dFdt[dst] = f.dFdt[src]
+    f.Y[dst] = f.Y[src]
     f.solid[dst] = f.solid[src]
+    f.rho[dst] = f.rho[src]
+    f.p[dst] = f.p[src]
     f.flame_nbr[dst] = f.flame_nbr[src]
+    f.nbr_count[dst] = f.nbr_count[src]
+    f.source_w[dst] = f.source_w[src]
+    f.source_id[dst] = f.source_id[src]
     f.delete[dst] = 0
 
 
+@njit(inline="always", cache=True)
+def _survives(f, i, drop_ghosts):
+    return f.delete[i] == 0 and not (drop_ghosts and f.solid[i] == GHOST)
+
+
 @njit(cache=True)
-def count_after_apply(f, n, pending, proposals):
+def count_after_apply(f, n, pending, proposals, drop_ghosts):
     survivors = 0
     for i in range(n):
-        if f.delete[i] == 0:
+        if _survives(f, i, drop_ghosts):
             survivors += 1
     added = 0
     for c in range(proposals):
@@ -152,13 +179,28 @@ def count_after_apply(f, n, pending, proposals):
 
 
 @njit(cache=True)
-def apply(f, n, pending, proposals, limit, t_amb, rho0):
-    """Remove the marked particles (stable order) and append the accepted proposals while the
-    count stays within `limit` (the particle budget). New particles: F = 0, T = T_amb (paper
-    5.2.1). Returns (new n, particles added, proposals refused by the budget)."""
+def deleted_content(f, n, t_amb):
+    """What the marked particles take with them: sum (T - T_amb), sum F, and their count."""
+    heat = 0.0
+    fuel = 0.0
+    marked = 0
+    for i in range(n):
+        if f.delete[i] != 0:
+            heat += f.T[i] - t_amb
+            fuel += f.F[i]
+            marked += 1
+    return heat, fuel, marked
+
+
+@njit(cache=True)
+def apply(f, n, pending, proposals, limit, t_amb, rho0, drop_ghosts):
+    """Remove the marked particles (stable order; with drop_ghosts also the ghost air) and
+    append the accepted proposals while the count stays within `limit` (the particle budget).
+    New particles: F = 0, T = T_amb (paper 5.2.1), fresh air (Y = 1). Returns (new n,
+    particles added, proposals refused by the budget)."""
     w = 0
     for i in range(n):
-        if f.delete[i] == 0:
+        if _survives(f, i, drop_ghosts):
             if w != i:
                 _copy_particle(f, i, w)
             w += 1
@@ -179,10 +221,12 @@ def apply(f, n, pending, proposals, limit, t_amb, rho0):
         f.p[w] = 0.0
         f.T[w] = t_amb
         f.F[w] = 0.0
-        f.dTdt[w] = 0.0
-        f.dFdt[w] = 0.0
-        f.solid[w] = -1
+        f.Y[w] = 1.0
+        f.solid[w] = GAS
         f.flame_nbr[w] = 0
+        f.nbr_count[w] = 0
+        f.source_w[w] = 0.0
+        f.source_id[w] = -1
         f.delete[w] = 0
         w += 1
         added += 1

@@ -1,9 +1,10 @@
-"""One simulation step in the order of the paper's pseudo-code 1, the adaptive dt, and the
-`Simulation` object the front ends drive. No I/O here.
+"""The `Simulation` object the front ends drive: a scene's particles, the model's compiled step
+(engine/models/: `paper` or `physical`, each a strategy over the same step), time, inputs and
+read-outs. No I/O here.
 
-The substep loop (`advance_steps`) is compiled: at a few hundred microseconds a step, Python
-per-step overhead would dominate. It returns to Python only at the requested time, when the
-arrays must grow, or after max_steps.
+The substep loop (a model's `advance_steps`) is compiled: at a few hundred microseconds a step,
+Python per-step overhead would dominate. It returns to Python only at the requested time, when
+the arrays must grow, or after max_steps.
 """
 from __future__ import annotations
 
@@ -12,250 +13,21 @@ import time as _time
 
 import numba
 import numpy as np
-from numba import njit, prange
 
-from . import resampling
-from .combustion import (LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER, buoyancy_acceleration,
-                         is_flame, reaction_rate, wind_relaxation_factor)
+from .combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER
 from .config import Scene
 from .kernels import kernel_coefficients
+from . import layout as lay
 from .model import FIELDS, ModelParameters, ParameterError
-from .neighbors import fill_neighbor_lists_of, permute_rows, sort_by_cell
-from .particles import (allocate_fields, allocate_grid, allocate_pending, grow_fields)
+from .models import paper, physical
+from .particles import (GAS, GHOST, Sources, allocate_fields, allocate_grid, allocate_pending,
+                        allocate_sites, allocate_sorted, grow_fields)
 from .solids import angular_velocity, posed_points, rigid_velocities, shape_points
-from .sph import density_pass, interaction_pass, pressure_pass
 from .threads import PARALLEL, threads_for
 
-# --- layout of the coefficient vector handed to compiled code (runtime-changeable) ---
-(K_H, K_SPACING, K_MASS, K_RHO0, K_STIFFNESS, K_MU, K_CLAMP, K_TAMB, K_TIGNITE, K_FMIN,
- K_BUO, K_KH, K_KF, K_KRS, K_KCF, K_KPT, K_LAPLACIAN, K_NMIN, K_INTERVAL, K_RESAMPLE,
- K_TAU, K_CFL, K_SAFETY, K_DTMAX, K_DTFIXED, K_LIMIT, K_WX, K_WY, K_WZ, K_SOUND,
- K_POLY6, K_GRAD_POLY6, K_GRAD_SPIKY, K_LAPL_VISC, K_COUNT) = range(35)
-
-# --- counters (int64) ---
-(C_N, C_STEPS, C_PENDING, C_PROPOSALS, C_ADDED, C_DELETED, C_BUDGET_HITS, C_REFUSED,
- C_MAX_NBR, C_TRUNCATED, C_DT_LIMIT, C_COUNT) = range(12)
-# --- clock (float64) ---
-T_NOW, T_DT, T_COUNT = range(3)
-
-STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_NEED_WIDTH, STATUS_MAX_STEPS = range(4)
-DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "reaction", "max_dt", "fixed",
-             "end_of_interval")
-MAX_NEIGHBOR_WIDTH = 512
-
-
-@njit(parallel=PARALLEL, cache=True)
-def stability_maxima(v, acc, T, F, solid, n, t_amb, k_buo):
-    """max |v| (solids included: a moving solid matters), max |a| with buoyancy, and the largest
-    T and F of gas particles: the inputs of every dt limit. (Parallel kernels take plain arrays:
-    numba 0.68 drops writes made through namedtuple attributes inside prange.)"""
-    vmax = 0.0
-    amax = 0.0
-    tmax = 0.0
-    fmax = 0.0
-    for i in prange(n):
-        v2 = v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2
-        vmax = max(vmax, v2)
-        if solid[i] < 0:
-            az = acc[i, 2] + buoyancy_acceleration(T[i], t_amb, k_buo)
-            a2 = acc[i, 0] ** 2 + acc[i, 1] ** 2 + az * az
-            amax = max(amax, a2)
-            tmax = max(tmax, abs(T[i]))
-            fmax = max(fmax, F[i])
-    return math.sqrt(vmax), math.sqrt(amax), tmax, fmax
-
-
-@njit(cache=True)
-def choose_dt(c, vmax, amax, tmax, fmax, remaining):
-    """The largest dt every applicable limit allows, times dt_safety (returns dt, limit code):
-    acoustic CFL C h/(c + |v|max); force 0.25 sqrt(h/|a|max); viscous 0.125 h^2/nu; heat
-    0.1 h^2/k_h; fuel 0.1 h^2/(k_f T_max); reaction: 10 % relative change of F or T per step.
-    The last steps of an interval are shortened so that its end is reached exactly."""
-    h = c[K_H]
-    safety = c[K_SAFETY]
-    limits = np.full(7, np.inf)
-    limits[0] = c[K_CFL] * h / (c[K_SOUND] + vmax)
-    if amax > 0.0:
-        limits[1] = 0.25 * math.sqrt(h / amax)
-    nu = c[K_MU] / c[K_RHO0]
-    if nu > 0.0:
-        limits[2] = 0.125 * h * h / nu
-    if c[K_KH] > 0.0:
-        limits[3] = 0.1 * h * h / c[K_KH]
-    if c[K_KF] * tmax > 0.0:
-        limits[4] = 0.1 * h * h / (c[K_KF] * tmax)
-    rate = max(c[K_KCF] * c[K_KRS] * tmax, c[K_KPT] * c[K_KRS] * fmax)
-    if rate > 0.0:
-        limits[5] = 0.1 / rate
-    code = 0
-    dt = limits[0]
-    for k in range(1, 7):
-        if limits[k] < dt:
-            dt = limits[k]
-            code = k
-    dt *= safety
-    if c[K_DTMAX] < dt:
-        dt = c[K_DTMAX]
-        code = 6
-    if c[K_DTFIXED] > 0.0:
-        dt = c[K_DTFIXED]
-        code = 7
-    if remaining <= dt:
-        dt = remaining
-        code = 8
-    elif remaining < 2.0 * dt and c[K_DTFIXED] <= 0.0:
-        dt = 0.5 * remaining
-        code = 8
-    return dt, code
-
-
-@njit(parallel=PARALLEL, cache=True)
-def integrate(x, v, acc, T, F, dTdt, dFdt, solid, n, c, dt):
-    """Per particle, after the diffusions (pseudo-code 1, second loop): add buoyancy (4.4),
-    update T and F by the reaction on flame particles (4.7), relax toward the wind, then
-    symplectic Euler. Solids are not integrated (5.3): a kinematic solid only moves with the
-    velocity it was given."""
-    t_amb = c[K_TAMB]
-    t_ign = c[K_TIGNITE]
-    f_min = c[K_FMIN]
-    k_rs = c[K_KRS]
-    k_cf = c[K_KCF]
-    k_pt = c[K_KPT]
-    k_buo = c[K_BUO]
-    decay = wind_relaxation_factor(dt, c[K_TAU])
-    wind = (c[K_WX], c[K_WY], c[K_WZ])
-    for i in prange(n):
-        if solid[i] >= 0:
-            for k in range(3):
-                x[i, k] += v[i, k] * dt
-            continue
-        temp = T[i]
-        fuel = F[i]
-        temp_rate = dTdt[i]
-        fuel_rate = dFdt[i]
-        if is_flame(temp, fuel, t_ign, f_min):
-            s = reaction_rate(temp, fuel, k_rs)
-            fuel_rate -= k_cf * s
-            temp_rate += k_pt * s
-        buoy = buoyancy_acceleration(temp, t_amb, k_buo)
-        for k in range(3):
-            a = acc[i, k] + (buoy if k == 2 else 0.0)
-            vk = wind[k] + (v[i, k] + a * dt - wind[k]) * decay
-            v[i, k] = vk
-            x[i, k] += vk * dt
-        T[i] = max(temp + temp_rate * dt, 1.0)
-        F[i] = max(fuel + fuel_rate * dt, 0.0)
-
-
-@njit(cache=True)
-def sort_particles(f, g, n, h):
-    """Neighbour search, part 1 (paper 5.1): sort by virtual cell and permute every field."""
-    layout = sort_by_cell(f.x, n, 1.0 / h, g.cell, g.bucket_start, g.order, g.bucket_of,
-                          g.tmp_cell, g.fill)
-    o = g.order
-    permute_rows(f.x, o, n, g.scratch3)
-    permute_rows(f.v, o, n, g.scratch3)
-    permute_rows(f.acc, o, n, g.scratch3)
-    permute_rows(f.normal, o, n, g.scratch3)
-    permute_rows(f.rho, o, n, g.scratch1)
-    permute_rows(f.p, o, n, g.scratch1)
-    permute_rows(f.T, o, n, g.scratch1)
-    permute_rows(f.F, o, n, g.scratch1)
-    permute_rows(f.dTdt, o, n, g.scratch1)
-    permute_rows(f.dFdt, o, n, g.scratch1)
-    permute_rows(f.solid, o, n, g.scratch_i32)
-    permute_rows(f.flame_nbr, o, n, g.scratch_i32)
-    permute_rows(f.delete, o, n, g.scratch_i8)
-    return layout
-
-
-@njit(cache=True)
-def apply_pending_resampling(f, pending, c, counters, capacity):
-    """Paper 5.2: apply the additions and deletions collected in the previous step. Returns
-    False when the arrays must grow first (nothing is changed then)."""
-    n = counters[C_N]
-    proposals = counters[C_PROPOSALS]
-    survivors, added = resampling.count_after_apply(f, n, pending, proposals)
-    limit = int(c[K_LIMIT])
-    if survivors + added > capacity and capacity < limit:
-        return False
-    n_new, added, refused = resampling.apply(f, n, pending, proposals, min(capacity, limit),
-                                             c[K_TAMB], c[K_RHO0])
-    counters[C_DELETED] += n - survivors
-    counters[C_ADDED] += added
-    counters[C_REFUSED] += refused
-    if refused > 0:
-        counters[C_BUDGET_HITS] += 1
-    counters[C_N] = n_new
-    counters[C_PENDING] = 0
-    return True
-
-
-@njit(cache=True)
-def flame_step_sph(f, g, c, counters, n, layout):
-    """The usual SPH part: neighbour lists, density, pressure, forces and diffusions.
-    Returns False when a neighbour list overflowed and must be widened."""
-    h = c[K_H]
-    # Cold solids need no neighbour list (their density is rho_0 by definition and they are
-    # not integrated); burning ones need theirs for the normals of resampling (5.2.1).
-    for i in range(n):
-        g.wanted[i] = f.solid[i] < 0 or is_flame(f.T[i], f.F[i], c[K_TIGNITE], c[K_FMIN])
-    fill_neighbor_lists_of(f.x, n, h, g.cell, g.bucket_start, layout, g.wanted, g.nbr,
-                           g.nbr_count)
-    width = g.nbr.shape[1]
-    most = 0
-    for i in range(n):
-        most = max(most, g.nbr_count[i])
-    counters[C_MAX_NBR] = most
-    if most > width:
-        if width < MAX_NEIGHBOR_WIDTH:
-            return False
-        counters[C_TRUNCATED] += 1
-    density_pass(f.x, f.T, f.F, f.solid, n, g.nbr, g.nbr_count, c[K_MASS], h, c[K_POLY6],
-                 c[K_RHO0], c[K_TIGNITE], c[K_FMIN], f.rho, f.flame_nbr)
-    pressure_pass(f.rho, n, c[K_RHO0], c[K_STIFFNESS], c[K_CLAMP] > 0.5, f.p)
-    coeff = c[K_POLY6:K_LAPL_VISC + 1]
-    interaction_pass(f.x, f.v, f.rho, f.p, f.T, f.F, f.solid, n, g.nbr, g.nbr_count, c[K_MASS],
-                     h, coeff, c[K_MU], c[K_KH], c[K_KF], int(c[K_LAPLACIAN]), f.acc, f.normal,
-                     f.dTdt, f.dFdt)
-    return True
-
-
-@njit(cache=True, nogil=True)
-def advance_steps(f, g, pending, c, counters, clock, t_end, max_steps):
-    """Steps until clock reaches t_end exactly. Each step follows pseudo-code 1:
-    resample if due (5.2) / SPH part / diffusions (4.5, 4.6) / buoyancy, T and F (4.4, 4.7) /
-    integrate; the resampling of a due step is collected at its end and applied at the start
-    of the next. Returns a STATUS_* code. Releases the GIL: a node's callbacks run meanwhile."""
-    capacity = f.x.shape[0]
-    for _ in range(max_steps):
-        remaining = t_end - clock[T_NOW]
-        if remaining <= 1e-12 * max(1.0, abs(t_end)):
-            clock[T_NOW] = t_end
-            return STATUS_DONE
-        if counters[C_PENDING] != 0:
-            if not apply_pending_resampling(f, pending, c, counters, capacity):
-                return STATUS_NEED_CAPACITY
-        n = counters[C_N]
-        layout = sort_particles(f, g, n, c[K_H])
-        if not flame_step_sph(f, g, c, counters, n, layout):
-            return STATUS_NEED_WIDTH
-        vmax, amax, tmax, fmax = stability_maxima(f.v, f.acc, f.T, f.F, f.solid, n, c[K_TAMB],
-                                                  c[K_BUO])
-        dt, code = choose_dt(c, vmax, amax, tmax, fmax, remaining)
-        integrate(f.x, f.v, f.acc, f.T, f.F, f.dTdt, f.dFdt, f.solid, n, c, dt)
-        clock[T_NOW] += dt
-        clock[T_DT] = dt
-        if code != 8:  # report the physical limit, not the shortened last step
-            counters[C_DT_LIMIT] = code
-        counters[C_STEPS] += 1
-        if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
-            resampling.mark_deletions(f, n)
-            counters[C_PROPOSALS] = resampling.propose_additions(
-                f, n, g.nbr, g.nbr_count, c[K_SPACING], int(c[K_NMIN]), c[K_TIGNITE],
-                c[K_FMIN], counters[C_STEPS], pending)
-            counters[C_PENDING] = 1
-    return STATUS_MAX_STEPS
+MODELS = {"paper": paper.advance_steps, "physical": physical.advance_steps}
+# Array capacity may exceed the particle budget by this factor: ghost air is not budgeted.
+GHOST_HEADROOM = 4
 
 
 def lattice_mass(params: ModelParameters) -> float:
@@ -271,18 +43,76 @@ def lattice_mass(params: ModelParameters) -> float:
     return params.rest_density_kg_m3 / w.sum()
 
 
+def lattice_diagonals(params: ModelParameters, mass: float):
+    """sum_j (m / rho_0) w(r_ij) over the rest lattice, for the diffusion Laplacian in use and
+    for the viscosity Laplacian: the diagonal of each operator (per unit diffusivity) there."""
+    d = params.particle_spacing_m
+    h = params.support_radius_m
+    reach = int(math.ceil(h / d))
+    ax = np.arange(-reach, reach + 1) * d
+    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    r = np.sqrt((g ** 2).sum(1))
+    r = r[(r > 0) & (r < h)]
+    c = kernel_coefficients(h)
+    visc = c[3] * (h - r)
+    if params.laplacian == "brookshaw":
+        q = h * h - r * r
+        heat = -2.0 * c[1] * q * q * r * r / (r * r + 0.01 * h * h)
+    else:
+        heat = visc
+    vol = mass / params.rest_density_kg_m3
+    return float(vol * heat.sum()), float(vol * visc.sum())
+
+
 # Coefficient slots that are a ModelParameters field as it is (bools become 0/1).
 _COEFFICIENT_FIELDS = {
-    K_SPACING: "particle_spacing_m", K_RHO0: "rest_density_kg_m3", K_SOUND: "sound_speed_m_s",
-    K_CLAMP: "clamp_negative_pressure", K_TAMB: "ambient_temperature_k",
-    K_TIGNITE: "ignition_temperature_k", K_FMIN: "min_flame_fuel", K_BUO: "buoyancy_k_buo",
-    K_KH: "heat_diffusivity_k_h", K_KF: "fuel_diffusivity_k_f", K_KRS: "reaction_rate_k_rs",
-    K_KCF: "fuel_consumption_k_cf", K_KPT: "heat_production_k_pt",
-    K_NMIN: "min_neighbors", K_INTERVAL: "resample_interval_steps",
-    K_RESAMPLE: "resampling_enabled", K_TAU: "wind_relaxation_time_s", K_CFL: "cfl_number",
-    K_SAFETY: "dt_safety", K_DTMAX: "max_dt_s", K_DTFIXED: "fixed_dt_s",
-    K_LIMIT: "max_particles",
+    lay.K_SPACING: "particle_spacing_m",
+    lay.K_RHO0: "rest_density_kg_m3",
+    lay.K_SOUND: "sound_speed_m_s",
+    lay.K_CLAMP: "clamp_negative_pressure",
+    lay.K_TAMB: "ambient_temperature_k",
+    lay.K_TIGNITE: "ignition_temperature_k",
+    lay.K_FMIN: "min_flame_fuel",
+    lay.K_BUO: "buoyancy_k_buo",
+    lay.K_KH: "heat_diffusivity_k_h",
+    lay.K_KF: "fuel_diffusivity_k_f",
+    lay.K_KRS: "reaction_rate_k_rs",
+    lay.K_KCF: "fuel_consumption_k_cf",
+    lay.K_KPT: "heat_production_k_pt",
+    lay.K_NMIN: "min_neighbors",
+    lay.K_INTERVAL: "resample_interval_steps",
+    lay.K_RESAMPLE: "resampling_enabled",
+    lay.K_TAU: "wind_relaxation_time_s",
+    lay.K_CFL: "cfl_number",
+    lay.K_SAFETY: "dt_safety",
+    lay.K_DTMAX: "max_dt_s",
+    lay.K_DTFIXED: "fixed_dt_s",
+    lay.K_LIMIT: "max_particles",
+    lay.K_CP: "gas_heat_capacity_j_kg_k",
+    lay.K_GRAVITY: "gravity_m_s2",
+    lay.K_BURN: "burning_rate_k_b",
+    lay.K_STOICH: "stoichiometric_air_fuel_ratio",
+    lay.K_TCAP: "adiabatic_flame_temperature_k",
+    lay.K_GHOSTS: "ghost_air_enabled",
 }
+
+
+def coefficient_vector(p: ModelParameters, mass: float, wind=None) -> np.ndarray:
+    """The coefficient vector the compiled step reads (slots in layout.py)."""
+    c = np.zeros(lay.K_COUNT)
+    h = p.support_radius_m
+    for index, name in _COEFFICIENT_FIELDS.items():
+        c[index] = float(getattr(p, name))
+    c[lay.K_H] = h
+    c[lay.K_MASS] = mass
+    c[lay.K_STIFFNESS] = p.sound_speed_m_s ** 2
+    c[lay.K_MU] = p.kinematic_viscosity_m2_s * p.rest_density_kg_m3
+    c[lay.K_LAPLACIAN] = LAPLACIAN_BROOKSHAW if p.laplacian == "brookshaw" else LAPLACIAN_MUELLER
+    c[lay.K_WX:lay.K_WZ + 1] = 0.0 if wind is None else wind
+    c[lay.K_POLY6:lay.K_LAPL_VISC + 1] = kernel_coefficients(h)
+    c[lay.K_HEAT_PER_FUEL] = p.heat_of_combustion_j_kg / p.gas_heat_capacity_j_kg_k
+    c[lay.K_LATTICE_HEAT], c[lay.K_LATTICE_VISC] = lattice_diagonals(p, mass)
+    return c
 
 
 class Body:
@@ -342,10 +172,9 @@ class Simulation:
         if n0 > p.max_particles:
             raise ParameterError(f"max_particles: the scene needs {n0} particles at start "
                                  f"(solids and initial gas), more than {p.max_particles}")
-        capacity = min(p.max_particles, max(4096, 4 * n0))
-        self.fields = allocate_fields(capacity, self.dtype)
-        self.grid = allocate_grid(capacity, 64, self.dtype)
-        self.pending = allocate_pending(capacity, self.dtype)
+        self._advance_steps = MODELS[p.model]
+        capacity = max(4096, 4 * n0)
+        self._allocate(capacity)
         f = self.fields
         for b in self.bodies.values():
             f.x[b.slots] = posed_points(b.local, b.position, b.orientation)
@@ -359,14 +188,42 @@ class Simulation:
             f.T[sl] = g.temperature_k
             f.F[sl] = g.fuel
         f.rho[:n0] = p.rest_density_kg_m3
-        self.counters = np.zeros(C_COUNT, dtype=np.int64)
-        self.counters[C_N] = n0
-        self.clock = np.zeros(T_COUNT, dtype=np.float64)
+        self.counters = np.zeros(lay.C_COUNT, dtype=np.int64)
+        self.counters[lay.C_N] = n0
+        self.counters[lay.C_GHOST_PENDING] = 1
+        self.monitor = np.zeros(lay.M_COUNT, dtype=np.float64)
+        # until a step has measured it, assume the pressure acts (the acoustic limit binds)
+        self.monitor[lay.M_RHO_MAX] = p.rest_density_kg_m3
+        self.ledger = np.zeros(lay.L_COUNT, dtype=np.float64)
+        self._ledger_mark = (0.0, self.ledger.copy())
+        self.sources = self._sources()
         self.wind = np.zeros(3)
         self.wind_external = False
         self.coeffs = self._coefficients(p)
         self.loop_wall_s = 0.0
+        gas_now = f.solid[:n0] == GAS
+        self._initial_heat = self.mass * p.gas_heat_capacity_j_kg_k * float(
+            (f.T[:n0][gas_now] - p.ambient_temperature_k).sum())
+        self._initial_fuel = self.mass * float(f.F[:n0][gas_now].sum())
         self._apply_controls(0.0, self.CONTROL_INTERVAL_S)
+
+    def _allocate(self, capacity: int):
+        self.fields = allocate_fields(capacity, self.dtype)
+        self.sorted = allocate_sorted(capacity, self.dtype)
+        self.grid = allocate_grid(capacity)
+        self.pending = allocate_pending(capacity, self.dtype)
+        self.sites = allocate_sites(5 * capacity)
+
+    def _sources(self) -> Sources:
+        """The physical model's burning sources: per body its fuel rate (heat_release_w /
+        heat of combustion, kg/s), and per solid slot its body (or -1)."""
+        rate = np.zeros(max(1, len(self.bodies)))
+        of_slot = np.full(max(1, self.n_solid), -1, dtype=np.int32)
+        for b in self.bodies.values():
+            if b.spec.heat_release_w > 0.0:
+                rate[b.index] = b.spec.heat_release_w / self.params.heat_of_combustion_j_kg
+                of_slot[b.slots] = b.index
+        return Sources(rate=rate, total=np.zeros_like(rate), of_slot=of_slot)
 
     def _initial_gas(self) -> np.ndarray:
         g = self.scene.gas_block
@@ -380,27 +237,11 @@ class Simulation:
         if self.n_solid:  # no gas inside or on top of a solid
             solid_x = np.concatenate([posed_points(b.local, b.position, b.orientation)
                                       for b in self.bodies.values()])
-            keep = np.ones(len(pts), dtype=bool)
-            for start in range(0, len(pts), 2048):  # chunks bound the distance matrix
-                chunk = pts[start:start + 2048]
-                d2 = ((chunk[:, None, :] - solid_x[None, :, :]) ** 2).sum(-1).min(1)
-                keep[start:start + 2048] = d2 > (0.9 * d) ** 2
-            pts = pts[keep]
+            pts = pts[far_from(pts, solid_x, 0.9 * d)]
         return pts
 
     def _coefficients(self, p: ModelParameters) -> np.ndarray:
-        c = np.zeros(K_COUNT)
-        h = p.support_radius_m
-        for index, name in _COEFFICIENT_FIELDS.items():
-            c[index] = float(getattr(p, name))
-        c[K_H] = h
-        c[K_MASS] = self.mass
-        c[K_STIFFNESS] = p.sound_speed_m_s ** 2
-        c[K_MU] = p.kinematic_viscosity_m2_s * p.rest_density_kg_m3
-        c[K_LAPLACIAN] = LAPLACIAN_BROOKSHAW if p.laplacian == "brookshaw" else LAPLACIAN_MUELLER
-        c[K_WX:K_WZ + 1] = self.wind if hasattr(self, "wind") else 0.0
-        c[K_POLY6:K_LAPL_VISC + 1] = kernel_coefficients(h)
-        return c
+        return coefficient_vector(p, self.mass, self.wind if hasattr(self, "wind") else None)
 
     # ----------------------------------------------------------------- inputs
     def set_parameters(self, **changes):
@@ -412,9 +253,10 @@ class Simulation:
             if not FIELDS[key].metadata["runtime"] and changes[key] != getattr(self.params, key):
                 raise ParameterError(f"{key}: fixed for a run; change it in the scene and reset")
         new = self.params.replace(**changes)
-        if new.max_particles < self.n:
+        alive = self.n - self.n_ghosts
+        if new.max_particles < alive:
             raise ParameterError(f"max_particles: {new.max_particles} is below the "
-                                 f"{self.n} particles alive now")
+                                 f"{alive} particles alive now")
         self.params = new
         self.coeffs = self._coefficients(new)
 
@@ -430,7 +272,7 @@ class Simulation:
                              f"{self.MAX_WIND_M_S} m/s")
         self.wind = v
         self.wind_external = self.wind_external or external
-        self.coeffs[K_WX:K_WZ + 1] = v
+        self.coeffs[lay.K_WX:lay.K_WZ + 1] = v
 
     def teleport_distance_m(self) -> float:
         return 10.0 * self.params.support_radius_m
@@ -506,6 +348,8 @@ class Simulation:
             raise ValueError(f"duration: must be finite and >= 0, got {duration!r}")
         t_end = self.time + duration
         steps0 = self.steps
+        if duration > 0:
+            self._ledger_mark = (self.time, self.ledger.copy())
         budget = max_steps if max_steps is not None else 1 << 62
         scripted = self._has_scripted_inputs()
         start = _time.perf_counter()
@@ -517,14 +361,13 @@ class Simulation:
             before = self.steps
             if PARALLEL:
                 numba.set_num_threads(threads_for(self.n))
-            status = advance_steps(self.fields, self.grid, self.pending, self.coeffs,
-                                   self.counters, self.clock, t_chunk, budget)
+            status = self._advance_steps(self.fields, self.sorted, self.grid, self.pending,
+                                         self.sites, self.sources, self.coeffs, self.counters,
+                                         self.monitor, self.ledger, t_chunk, budget)
             budget -= self.steps - before
-            if status == STATUS_NEED_CAPACITY:
+            if status == lay.STATUS_NEED_CAPACITY:
                 self._grow()
-            elif status == STATUS_NEED_WIDTH:
-                self._widen()
-            elif status == STATUS_DONE and t_chunk >= t_end:
+            elif status == lay.STATUS_DONE and t_chunk >= t_end:
                 break
         self.loop_wall_s += _time.perf_counter() - start
         self._stop_stale_drives()
@@ -554,40 +397,41 @@ class Simulation:
                 body.last_drive_time = self.time
 
     def _grow(self):
+        """Double the arrays (gas and solids stay within max_particles; the ghost air rides
+        on GHOST_HEADROOM times that). Proposals waiting to be applied are kept."""
+        old_cap = self.fields.x.shape[0]
+        cap_limit = GHOST_HEADROOM * self.params.max_particles + self.n_solid
+        if old_cap >= cap_limit:
+            raise ParameterError(f"max_particles: the arrays reached {old_cap} particles "
+                                 "(gas, solids and ghost air); raise max_particles")
+        cap = min(cap_limit, 2 * old_cap)
         n = self.n
-        cap = min(self.params.max_particles, 2 * self.fields.x.shape[0])
-        self.fields = grow_fields(self.fields, n, cap)
-        self.grid = allocate_grid(cap, self.grid.nbr.shape[1], self.dtype)
-        old = self.pending
-        self.pending = allocate_pending(cap, self.dtype)
-        for name in ("x", "v", "accepted"):  # proposals waiting to be applied
-            getattr(self.pending, name)[:len(getattr(old, name))] = getattr(old, name)
-
-    def _widen(self):
-        most = int(self.counters[C_MAX_NBR])
-        width = 64
-        while width < most * 1.25:
-            width *= 2
-        width = min(width, MAX_NEIGHBOR_WIDTH)
-        self.grid = self.grid._replace(
-            nbr=np.zeros((self.grid.nbr.shape[0], width), dtype=np.int32))
+        fields, pending = self.fields, self.pending
+        self._allocate(cap)
+        self.fields = grow_fields(fields, n, cap)
+        for name in ("x", "v", "accepted"):
+            getattr(self.pending, name)[:len(getattr(pending, name))] = getattr(pending, name)
 
     # ----------------------------------------------------------------- read-out
     @property
     def n(self) -> int:
-        return int(self.counters[C_N])
+        return int(self.counters[lay.C_N])
 
     @property
     def time(self) -> float:
-        return float(self.clock[T_NOW])
+        return float(self.monitor[lay.T_NOW])
 
     @property
     def steps(self) -> int:
-        return int(self.counters[C_STEPS])
+        return int(self.counters[lay.C_STEPS])
 
     @property
     def last_dt(self) -> float:
-        return float(self.clock[T_DT])
+        return float(self.monitor[lay.T_DT])
+
+    @property
+    def n_ghosts(self) -> int:
+        return int(self.counters[lay.C_GHOSTS])
 
     def flame_mask(self) -> np.ndarray:
         """Flame gas particles among 0..n-1 (paper 4.3), solids excluded."""
@@ -595,16 +439,60 @@ class Simulation:
         f = self.fields
         p = self.params
         return ((f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
-                & (f.solid[:n] < 0))
+                & (f.solid[:n] == GAS))
 
     def heat_release_w(self, flame=None) -> float:
-        """Q = sum over flame particles of m c_p k_pt S (REFERENCE_DATA.md, 'Heat release').
-        `flame`: a flame_mask() the caller already has."""
+        """Q [W]: the heat the reaction released over the last `advance` call, divided by its
+        duration (REFERENCE_DATA.md 'Heat release': m c_p times the temperature the reaction
+        added). Before any interval: the paper's instantaneous sum of m c_p k_pt S over flame
+        particles (0 in the physical model). `flame`: a flame_mask() the caller already has."""
+        t0, mark = self._ledger_mark
+        if self.time > t0:
+            return float((self.ledger[lay.L_HEAT_RELEASED] - mark[lay.L_HEAT_RELEASED])
+                         / (self.time - t0))
+        if self.params.model != "paper":
+            return 0.0
         f = self.fields
         p = self.params
         m = self.flame_mask() if flame is None else flame
         s = p.reaction_rate_k_rs * f.T[:self.n][m].astype(float) * f.F[:self.n][m]
         return float(self.mass * p.gas_heat_capacity_j_kg_k * p.heat_production_k_pt * s.sum())
+
+    def books(self) -> dict:
+        """The heat and fuel books since reset [J, kg]: what came in (released by the reaction,
+        conducted from solids; fuel injected by sources or diffused from solids), what went out
+        with deleted particles, and what is stored in the gas now (enthalpy relative to T_amb,
+        fuel), with the imbalance of each as a fraction of what came in."""
+        n = self.n
+        f = self.fields
+        p = self.params
+        gas = f.solid[:n] == GAS
+        led = self.ledger
+        cp = p.gas_heat_capacity_j_kg_k
+        stored_heat = self.mass * cp * float((f.T[:n][gas] - p.ambient_temperature_k).sum())
+        stored_fuel = self.mass * float(f.F[:n][gas].sum())
+        heat_in = led[lay.L_HEAT_RELEASED] + led[lay.L_HEAT_FROM_SOLIDS] + self._initial_heat
+        fuel_in = led[lay.L_FUEL_INJECTED] + led[lay.L_FUEL_FROM_SOLIDS] + self._initial_fuel
+        heat_out = led[lay.L_HEAT_DELETED] + stored_heat
+        fuel_out = led[lay.L_FUEL_BURNT] + led[lay.L_FUEL_DELETED] + stored_fuel
+        if p.model == "paper":
+            burnt = led[lay.L_HEAT_RELEASED] / (cp * p.heat_production_k_pt
+                                                / p.fuel_consumption_k_cf)
+            fuel_out = burnt + led[lay.L_FUEL_DELETED] + stored_fuel
+        return {
+            "heat_released_j": float(led[lay.L_HEAT_RELEASED]),
+            "heat_from_solids_j": float(led[lay.L_HEAT_FROM_SOLIDS]),
+            "heat_deleted_j": float(led[lay.L_HEAT_DELETED]),
+            "heat_stored_j": stored_heat,
+            "heat_imbalance": float((heat_in - heat_out) / max(abs(heat_in), 1e-300)),
+            "fuel_injected_kg": float(led[lay.L_FUEL_INJECTED]),
+            "fuel_from_solids_kg": float(led[lay.L_FUEL_FROM_SOLIDS]),
+            "fuel_burnt_kg": float(led[lay.L_FUEL_BURNT]),
+            "fuel_deleted_kg": float(led[lay.L_FUEL_DELETED]),
+            "fuel_stored_kg": stored_fuel,
+            "fuel_shortfall_kg": float(led[lay.L_FUEL_SHORTFALL]),
+            "fuel_imbalance": float((fuel_in - fuel_out) / max(abs(fuel_in), 1e-300)),
+        }
 
     def flame_height_m(self, flame=None) -> float:
         """Height of the flame: 98th percentile of the flame gas's z above the lowest flame
@@ -622,7 +510,7 @@ class Simulation:
     def statistics(self) -> dict:
         n = self.n
         f = self.fields
-        gas = f.solid[:n] < 0
+        gas = f.solid[:n] == GAS
         flame = self.flame_mask()
         finite = bool(np.all(np.isfinite(f.x[:n])) and np.all(np.isfinite(f.v[:n]))
                       and np.all(np.isfinite(f.T[:n])))
@@ -632,7 +520,7 @@ class Simulation:
             "wall_s": self.loop_wall_s,
             "steps": self.steps,
             "real_time_factor": sim_t / self.loop_wall_s if self.loop_wall_s > 0 else 0.0,
-            "particles": n,
+            "particles": n - self.n_ghosts,
             "gas_particles": int(gas.sum()),
             "solid_particles": self.n_solid,
             "flame_particles": int(flame.sum()),
@@ -640,10 +528,12 @@ class Simulation:
             "max_temperature_k": float(f.T[:n][gas].max()) if gas.any() else 0.0,
             "heat_release_w": self.heat_release_w(flame),
             "dt_s": self.last_dt,
-            "dt_limit": DT_LIMITS[int(self.counters[C_DT_LIMIT])],
-            "budget_hits": int(self.counters[C_BUDGET_HITS]),
-            "particles_added": int(self.counters[C_ADDED]),
-            "particles_deleted": int(self.counters[C_DELETED]),
+            "dt_limit": lay.DT_LIMITS[int(self.counters[lay.C_DT_LIMIT])],
+            "budget_hits": int(self.counters[lay.C_BUDGET_HITS]),
+            "particles_added": int(self.counters[lay.C_ADDED]),
+            "particles_deleted": int(self.counters[lay.C_DELETED]),
+            "ghost_particles": self.n_ghosts,
+            "model": self.params.model,
             "finite": finite,
         }
 
@@ -654,6 +544,13 @@ class Simulation:
         f = self.fields
         return (f.x[:n][m].astype(np.float64), f.T[:n][m].astype(np.float64),
                 f.F[:n][m].astype(np.float64))
+
+    def ghost_particles(self):
+        """Copies of the ghost air: positions (k,3), velocities (k,3)."""
+        n = self.n
+        f = self.fields
+        m = f.solid[:n] == GHOST
+        return f.x[:n][m].astype(np.float64), f.v[:n][m].astype(np.float64)
 
     def gas_particles(self):
         """Copies of every simulated gas particle (flame or not; no solids, no ghost air):
@@ -669,3 +566,42 @@ class Simulation:
     def solid_positions(self, name: str) -> np.ndarray:
         body = self._body(name)
         return posed_points(body.local, body.position, body.orientation)
+
+
+def _cell_keys(cells: np.ndarray) -> np.ndarray:
+    """A hash of integer cells; collisions only cost extra distance checks."""
+    c = cells.astype(np.int64)
+    return (c[:, 0] * 73856093) ^ (c[:, 1] * 19349663) ^ (c[:, 2] * 83492791)
+
+
+def far_from(points: np.ndarray, obstacles: np.ndarray, distance: float) -> np.ndarray:
+    """Mask of the points farther than `distance` from every obstacle point, in O(N log N):
+    obstacles are sorted by the hash of their cell (cells of that size), so each point checks
+    only the obstacles of its 27 cells (issue 9: was an O(N_gas x N_solid) distance matrix)."""
+    keep = np.ones(len(points), dtype=bool)
+    if len(points) == 0 or len(obstacles) == 0:
+        return keep
+    with np.errstate(over="ignore"):
+        okeys = _cell_keys(np.floor(obstacles / distance))
+    order = np.argsort(okeys, kind="stable")
+    sorted_keys = okeys[order]
+    sorted_obs = obstacles[order]
+    pcells = np.floor(points / distance).astype(np.int64)
+    d2 = distance * distance
+    for dz in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                idx = np.flatnonzero(keep)
+                if len(idx) == 0:
+                    return keep
+                with np.errstate(over="ignore"):
+                    k = _cell_keys(pcells[idx] + np.array([dx, dy, dz]))
+                first = np.searchsorted(sorted_keys, k, "left")
+                last = np.searchsorted(sorted_keys, k, "right")
+                for t in range(int((last - first).max(initial=0))):
+                    has = first + t < last
+                    sel = idx[has]
+                    other = sorted_obs[(first + t)[has]]
+                    near = ((points[sel] - other) ** 2).sum(1) <= d2
+                    keep[sel[near]] = False
+    return keep

@@ -21,6 +21,7 @@ solids:
     position: [0.0, 0.0, 0.0]
     temperature_k: 1500.0
     fuel: 1.0
+    heat_release_w: 5000.0    # physical model: the fuel it releases, as heat
   - name: base                  # a cold stand two spacings below: no flame hangs under it
     shape: box
     size: [0.12, 0.12, 0.03]

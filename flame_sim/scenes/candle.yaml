@@ -10,6 +10,7 @@ solids:
     position: [0.0, 0.0, 0.003]
     temperature_k: 1500.0      # the wick's pyrolysis zone
     fuel: 1.0
+    heat_release_w: 60.0      # physical model: the fuel it releases, as heat
   - name: wax
     shape: cylinder
     size: [0.010, 0.006]

@@ -1,0 +1,183 @@
+"""Ghost air: the unsimulated ambient as a shell of passive particles around the gas (after
+Schechter and Bridson 2012, "Ghost SPH for animating water", ACM TOG 31(4), where ghost air
+particles are sampled in a band around the liquid; here on a fixed lattice instead of Poisson
+disks, since the band is rebuilt often).
+
+With each resampling the shell is rebuilt: every lattice site (spacing d) within h of a gas
+particle gets a ghost, unless a gas or solid particle lies within BLOCK_FRACTION d of it. A
+ghost has the ambient state (rho_0, p = 0, T_amb, no fuel, fresh air) and moves with the wind,
+plus the outward motion of the gas that made it (so a rising plume pushes the air ahead of it
+instead of running into a wall): v = w + max(0, (v_i - w) . e) e, e the unit vector from the
+gas particle to the site. Gas next to the shell then has full neighbourhoods: its density sits
+near rho_0 and its pressure is measured against the ambient's.
+"""
+import numpy as np
+from numba import njit
+
+from .layout import C_GHOSTS, C_N, K_H, K_RHO0, K_SPACING, K_TAMB, K_WX, K_WY, K_WZ
+from .particles import GAS, GHOST
+from .resampling import _copy_particle
+
+BLOCK_FRACTION = 0.75
+GAS_VELOCITY_SHARE = 1.0
+_BLOCKED = 1
+_EMITTED = 2
+
+
+@njit(inline="always", cache=True)
+def _slot(sites, ix, iy, iz, gen):
+    """The table slot of site (ix, iy, iz): where it is stored, or the free slot where it
+    would go (linear probing; a slot is in use when its stamp is the current generation)."""
+    mask = sites.stamp.shape[0] - 1
+    b = ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
+    while sites.stamp[b] == gen:
+        if sites.keys[b, 0] == ix and sites.keys[b, 1] == iy and sites.keys[b, 2] == iz:
+            return b
+        b = (b + 1) & mask
+    return b
+
+
+@njit(inline="always", cache=True)
+def _claim(sites, b, ix, iy, iz, gen, state):
+    sites.stamp[b] = gen
+    sites.keys[b, 0] = ix
+    sites.keys[b, 1] = iy
+    sites.keys[b, 2] = iz
+    sites.state[b] = state
+
+
+@njit(cache=True)
+def drop_ghosts(f, n):
+    """Remove every ghost particle (stable order); returns the new count."""
+    w = 0
+    for i in range(n):
+        if f.solid[i] != GHOST:
+            if w != i:
+                _copy_particle(f, i, w)
+            w += 1
+    return w
+
+
+@njit(cache=True)
+def regenerate_ghosts(f, counters, sites, c, capacity):
+    """Rebuild the ghost-air shell around the gas (module docstring). Returns False, with no
+    ghost left, when the arrays must grow first."""
+    n = drop_ghosts(f, counters[C_N])
+    counters[C_N] = n
+    counters[C_GHOSTS] = 0
+    d = c[K_SPACING]
+    h = c[K_H]
+    inv_d = 1.0 / d
+    gen = sites.generation[0] + 1
+    if gen >= 1 << 30:  # wrap the stamps before they overflow
+        sites.stamp[:] = 0
+        gen = 1
+    sites.generation[0] = gen
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    any_gas = False
+    for i in range(n):
+        if f.solid[i] == GAS:
+            any_gas = True
+            for k in range(3):
+                lo[k] = min(lo[k], f.x[i, k])
+                hi[k] = max(hi[k], f.x[i, k])
+    if not any_gas:
+        return True
+    block2 = (BLOCK_FRACTION * d) ** 2
+    # 1. sites taken by gas, or by solids near the gas
+    for i in range(n):
+        if f.solid[i] != GAS:
+            near = True
+            for k in range(3):
+                if f.x[i, k] < lo[k] - 2.0 * h or f.x[i, k] > hi[k] + 2.0 * h:
+                    near = False
+            if not near:
+                continue
+        bx = np.int64(np.round(f.x[i, 0] * inv_d))
+        by = np.int64(np.round(f.x[i, 1] * inv_d))
+        bz = np.int64(np.round(f.x[i, 2] * inv_d))
+        for ox in range(-1, 2):
+            for oy in range(-1, 2):
+                for oz in range(-1, 2):
+                    e0 = (bx + ox) * d - f.x[i, 0]
+                    e1 = (by + oy) * d - f.x[i, 1]
+                    e2 = (bz + oz) * d - f.x[i, 2]
+                    if e0 * e0 + e1 * e1 + e2 * e2 >= block2:
+                        continue
+                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen)
+                    if sites.stamp[b] != gen:
+                        _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _BLOCKED)
+    # 2. every free site within h of a gas particle, with the kernel-weighted mean velocity
+    # of the gas around it (the ambient next to the gas moves with it: no lid on a plume)
+    reach = int(h * inv_d + 0.5)
+    h2 = h * h
+    listed = 0
+    for i in range(n):
+        if f.solid[i] != GAS:
+            continue
+        bx = np.int64(np.round(f.x[i, 0] * inv_d))
+        by = np.int64(np.round(f.x[i, 1] * inv_d))
+        bz = np.int64(np.round(f.x[i, 2] * inv_d))
+        for ox in range(-reach, reach + 1):
+            for oy in range(-reach, reach + 1):
+                for oz in range(-reach, reach + 1):
+                    e0 = (bx + ox) * d - f.x[i, 0]
+                    e1 = (by + oy) * d - f.x[i, 1]
+                    e2 = (bz + oz) * d - f.x[i, 2]
+                    r2 = e0 * e0 + e1 * e1 + e2 * e2
+                    if r2 >= h2:
+                        continue
+                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen)
+                    if sites.stamp[b] != gen:
+                        _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _EMITTED)
+                        sites.vsum[b, 0] = 0.0
+                        sites.vsum[b, 1] = 0.0
+                        sites.vsum[b, 2] = 0.0
+                        sites.wsum[b] = 0.0
+                        sites.listed[listed] = b
+                        listed += 1
+                    elif sites.state[b] != _EMITTED:
+                        continue
+                    q = h2 - r2
+                    w = q * q * q
+                    sites.vsum[b, 0] += w * f.v[i, 0]
+                    sites.vsum[b, 1] += w * f.v[i, 1]
+                    sites.vsum[b, 2] += w * f.v[i, 2]
+                    sites.wsum[b] += w
+    if n + listed > capacity:
+        return False
+    # 3. the ghosts
+    w0 = c[K_WX]
+    w1 = c[K_WY]
+    w2 = c[K_WZ]
+    rho0 = c[K_RHO0]
+    t_amb = c[K_TAMB]
+    total = n
+    for k in range(listed):
+        b = sites.listed[k]
+        inv_w = 1.0 / sites.wsum[b]
+        f.x[total, 0] = sites.keys[b, 0] * d
+        f.x[total, 1] = sites.keys[b, 1] * d
+        f.x[total, 2] = sites.keys[b, 2] * d
+        f.v[total, 0] = w0 + GAS_VELOCITY_SHARE * (sites.vsum[b, 0] * inv_w - w0)
+        f.v[total, 1] = w1 + GAS_VELOCITY_SHARE * (sites.vsum[b, 1] * inv_w - w1)
+        f.v[total, 2] = w2 + GAS_VELOCITY_SHARE * (sites.vsum[b, 2] * inv_w - w2)
+        for kk in range(3):
+            f.acc[total, kk] = 0.0
+            f.normal[total, kk] = 0.0
+        f.T[total] = t_amb
+        f.F[total] = 0.0
+        f.Y[total] = 1.0
+        f.solid[total] = GHOST
+        f.rho[total] = rho0
+        f.p[total] = 0.0
+        f.flame_nbr[total] = 0
+        f.nbr_count[total] = 0
+        f.source_w[total] = 0.0
+        f.source_id[total] = -1
+        f.delete[total] = 0
+        total += 1
+    counters[C_N] = total
+    counters[C_GHOSTS] = total - n
+    return True

@@ -1,0 +1,337 @@
+"""The paper's model, exactly as Mabuchi, Fujishiro and Ohno (2011) state it (MODEL.md 1-2):
+Müller 2003 SPH with the clamp, the paper's diffusions with m_j/rho_j weights, buoyancy
+k_buo (T - T_amb), the reaction S = k_rs T F on flame particles, burning solids that hold fixed
+T and F, the ambient air as a drag toward the wind. Kept as it is (`model: paper`), so every
+chart can compare it with the physical model.
+
+One step = resample if due / sort / density pass / force-and-integrate pass (pseudo-code 1);
+the two passes scan the sorted grid directly (no neighbour lists).
+"""
+import math
+
+from numba import njit, prange
+
+from .. import resampling
+from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffusion_pair,
+                          is_flame, laplacian_weight, paper_reaction_burnt,
+                          wind_relaxation_factor)
+from ..kernels import grad_poly6_factor, grad_spiky_factor, poly6
+from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K_CLAMP, K_CP,
+                      K_FMIN, K_GRAD_POLY6, K_GRAD_SPIKY, K_H, K_INTERVAL, K_KCF, K_KF, K_KH,
+                      K_KPT, K_KRS, K_LAPL_VISC, K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6,
+                      K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS, K_TAMB, K_TAU, K_TIGNITE,
+                      K_WX, K_WY, K_WZ, L_FUEL_FROM_SOLIDS, L_HEAT_FROM_SOLIDS,
+                      L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC,
+                      M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
+                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
+from ..neighbors import range_index, row_first_bucket, row_ranges
+from ..particles import GAS
+from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
+                   pressure_state_equation, viscosity_force_pair)
+from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
+                    sort_and_gather)
+from ..threads import PARALLEL
+
+# Pairs closer than this fraction of h carry no direction: gradient terms skip them.
+MIN_DISTANCE_FRACTION = 1e-6
+FASTMATH = {"nsz", "arcp", "contract", "reassoc"}  # no 'nnan'/'ninf': NaN must stay visible
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+def density_pass(s, f, n, cell, bucket_start, layout, c):
+    """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
+    at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
+    except that burning ones count their neighbours for resampling (5.2.1). Counts flame
+    neighbours (5.2.2) while the pairs are visited. Returns (max gas density, max |v|)."""
+    h = c[K_H]
+    h2 = h * h
+    mass = c[K_MASS]
+    rho0 = c[K_RHO0]
+    c_poly6 = c[K_POLY6]
+    t_ign = c[K_TIGNITE]
+    f_min = c[K_FMIN]
+    clamp = c[K_CLAMP] > 0.5
+    mask = layout[0]
+    rho_max = 0.0
+    v2max = 0.0
+    for i in prange(n):
+        kind = s.solid[i]
+        v2 = s.v[i, 0] ** 2 + s.v[i, 1] ** 2 + s.v[i, 2] ** 2
+        v2max = max(v2max, v2)
+        if kind != GAS and not is_flame(s.T[i], s.F[i], t_ign, f_min):
+            f.rho[i] = rho0
+            f.p[i] = 0.0
+            f.flame_nbr[i] = 0
+            f.nbr_count[i] = 0
+            continue
+        acc = 0.0
+        flames = 0
+        count = 0
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            len1 = hi1 - lo1
+            for t in range(len1 + hi2 - lo2):
+                j = range_index(t, lo1, len1, lo2)
+                r0 = xi0 - s.x[j, 0]
+                r1 = xi1 - s.x[j, 1]
+                r2 = xi2 - s.x[j, 2]
+                rr = r0 * r0 + r1 * r1 + r2 * r2
+                if rr >= h2:
+                    continue
+                acc += poly6(rr, h2, c_poly6)
+                count += 1
+                if is_flame(s.T[j], s.F[j], t_ign, f_min):
+                    flames += 1
+        f.flame_nbr[i] = flames
+        f.nbr_count[i] = count
+        if kind == GAS:
+            r = acc * mass
+            f.rho[i] = r
+            f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
+            rho_max = max(rho_max, r)
+        else:
+            f.rho[i] = rho0
+            f.p[i] = 0.0
+    return rho_max, math.sqrt(v2max)
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
+    """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
+    2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
+    (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
+    particles, the drag toward the wind, and symplectic Euler. Reads the sorted state `s`,
+    writes the new state into `f` (same order). Solids are not integrated (5.3): they move
+    with the velocity they were given; burning ones get their normal for resampling.
+    Returns (max |a|, the diffusion operators' largest diagonals (visc, heat, fuel), heat
+    released / (m c_p), heat and fuel gained from solids / m)."""
+    h = c[K_H]
+    h2 = h * h
+    mass = c[K_MASS]
+    c_grad_poly6 = c[K_GRAD_POLY6]
+    c_grad_spiky = c[K_GRAD_SPIKY]
+    c_lapl = c[K_LAPL_VISC]
+    kind_lapl = int(c[K_LAPLACIAN])
+    mu = c[K_MU]
+    nu = mu / c[K_RHO0]
+    k_h = c[K_KH]
+    k_f = c[K_KF]
+    t_ign = c[K_TIGNITE]
+    f_min = c[K_FMIN]
+    t_amb = c[K_TAMB]
+    decay = wind_relaxation_factor(dt, c[K_TAU])
+    r_min = MIN_DISTANCE_FRACTION * h
+    mask = layout[0]
+    a2max = 0.0
+    dvisc = 0.0
+    dheat = 0.0
+    dfuel = 0.0
+    released = 0.0
+    heat_solids = 0.0
+    fuel_solids = 0.0
+    for i in prange(n):
+        kind = s.solid[i]
+        is_gas = kind == GAS
+        burning = not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        if not is_gas and not burning:
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+                f.normal[i, d] = 0.0
+            f.T[i] = s.T[i]
+            f.F[i] = s.F[i]
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        p_i = f.p[i]
+        T_i = s.T[i]
+        F_i = s.F[i]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        dT = 0.0
+        dF = 0.0
+        sum_visc = 0.0
+        sum_heat = 0.0
+        sum_fuel = 0.0
+        from_solids_T = 0.0
+        from_solids_F = 0.0
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            len1 = hi1 - lo1
+            for t in range(len1 + hi2 - lo2):
+                j = range_index(t, lo1, len1, lo2)
+                if j == i:
+                    continue
+                r0 = xi0 - s.x[j, 0]
+                r1 = xi1 - s.x[j, 1]
+                r2 = xi2 - s.x[j, 2]
+                rr = r0 * r0 + r1 * r1 + r2 * r2
+                if rr >= h2:
+                    continue
+                r = math.sqrt(rr)
+                vol_j = mass / f.rho[j]
+                g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                n0 += g * r0
+                n1 += g * r1
+                n2 += g * r2
+                if not is_gas:
+                    continue
+                solid_j = s.solid[j] != GAS
+                # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
+                # hard as the gas presses, although its own density is rho_0 by definition.
+                p_j = p_i if solid_j else f.p[j]
+                if r > r_min:
+                    fp = pressure_force_pair(vol_j, p_i, p_j,
+                                             grad_spiky_factor(r, h, c_grad_spiky))
+                    a0 += fp * r0
+                    a1 += fp * r1
+                    a2 += fp * r2
+                else:
+                    # Coincident particles have no direction to push apart along: a fixed axis
+                    # per pair, with opposite signs for i and j (momentum still balances).
+                    axis, sign = coincident_pair_axis(i, j)
+                    fp = pressure_force_pair(vol_j, p_i, p_j,
+                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                    if axis == 0:
+                        a0 += fp * sign
+                    elif axis == 1:
+                        a1 += fp * sign
+                    else:
+                        a2 += fp * sign
+                lap = c_lapl * (h - r)
+                fv = viscosity_force_pair(mu, vol_j, lap)
+                a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                sum_visc += vol_j * lap
+                w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
+                fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
+                dT += heat
+                dF += fuel
+                sum_heat += vol_j * w
+                sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
+                if solid_j:
+                    from_solids_T += heat
+                    from_solids_F += fuel
+        f.normal[i, 0] = n0
+        f.normal[i, 1] = n1
+        f.normal[i, 2] = n2
+        if not is_gas:  # a burning solid: only its normal
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+            f.T[i] = T_i
+            f.F[i] = F_i
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        inv_rho = 1.0 / f.rho[i]
+        a0 *= inv_rho
+        a1 *= inv_rho
+        a2 *= inv_rho
+        f.acc[i, 0] = a0
+        f.acc[i, 1] = a1
+        f.acc[i, 2] = a2
+        a2 += buoyancy_acceleration(T_i, t_amb, c[K_BUO])
+        a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
+        dvisc = max(dvisc, nu * sum_visc)
+        dheat = max(dheat, k_h * sum_heat)
+        dfuel = max(dfuel, k_f * sum_fuel)
+        heat_solids += from_solids_T * dt
+        fuel_solids += from_solids_F * dt
+        v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
+        v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
+        v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
+        f.v[i, 0] = v0
+        f.v[i, 1] = v1
+        f.v[i, 2] = v2
+        f.x[i, 0] = xi0 + v0 * dt
+        f.x[i, 1] = xi1 + v1 * dt
+        f.x[i, 2] = xi2 + v2 * dt
+        temp = max(T_i + dT * dt, 1.0)
+        fuel_now = max(F_i + dF * dt, 0.0)
+        if is_flame(T_i, F_i, t_ign, f_min):
+            burnt = paper_reaction_burnt(temp, fuel_now, c[K_KRS], c[K_KCF], c[K_KPT], dt)
+            fuel_now -= burnt
+            rise = burnt * c[K_KPT] / c[K_KCF]
+            temp += rise
+            released += rise
+        f.T[i] = temp
+        f.F[i] = fuel_now
+        f.Y[i] = s.Y[i]
+        f.solid[i] = kind
+    return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
+
+
+@njit(cache=True, nogil=True)
+def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger, t_end,
+                  max_steps):
+    """Steps until the clock reaches t_end exactly, each in the order of pseudo-code 1:
+    resample if due (5.2) / sort (5.1) / density / forces, diffusions (4.5, 4.6), buoyancy,
+    T and F (4.4, 4.7) and integration in one pass; the resampling of a due step is collected
+    at its end and applied at the start of the next. Returns a STATUS_* code. Releases the
+    GIL: a node's callbacks run meanwhile. (`sites` and `sources` are the physical model's;
+    the paper's step has the same signature and ignores them.)"""
+    capacity = f.x.shape[0]
+    mass = c[K_MASS]
+    for _ in range(max_steps):
+        remaining = t_end - monitor[T_NOW]
+        if remaining <= 1e-12 * max(1.0, abs(t_end)):
+            monitor[T_NOW] = t_end
+            return STATUS_DONE
+        if counters[C_PENDING] != 0:
+            if not apply_pending_resampling(f, pending, c, counters, ledger, capacity, mass,
+                                            c[K_CP], False):
+                return STATUS_NEED_CAPACITY
+        n = counters[C_N]
+        dt, code = choose_dt(c, monitor, remaining)
+        layout = sort_and_gather(f, s, g, n, c[K_H])
+        rho_max, vmax = density_pass(s, f, n, g.cell, g.bucket_start, layout, c)
+        (amax, dvisc, dheat, dfuel, released, heat_solids,
+         fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+        ledger[L_HEAT_RELEASED] += mass * c[K_CP] * released
+        ledger[L_HEAT_FROM_SOLIDS] += mass * c[K_CP] * heat_solids
+        ledger[L_FUEL_FROM_SOLIDS] += mass * fuel_solids
+        monitor[M_RHO_MAX] = rho_max
+        monitor[M_TMAX] = max_gas_temperature(f, n)
+        monitor[M_AMAX] = amax
+        monitor[M_DIAG_VISC] = dvisc
+        monitor[M_DIAG_HEAT] = dheat
+        monitor[M_DIAG_FUEL] = dfuel
+        monitor[M_VMAX] = max(vmax, max_speed(f, n))
+        monitor[T_NOW] += dt
+        monitor[T_DT] = dt
+        if code != 8:  # report the physical limit, not the shortened last step
+            counters[C_DT_LIMIT] = code
+        counters[C_STEPS] += 1
+        if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+            resampling.mark_deletions(f, n, math.inf, c[K_TIGNITE])
+            counters[C_PROPOSALS] = resampling.propose_additions(
+                f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
+                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+            counters[C_PENDING] = 1
+    return STATUS_MAX_STEPS
+
+
+@njit(cache=True)
+def max_speed(f, n):
+    """max |v| of the new state (the next step's acoustic and advective limits need it)."""
+    v2 = 0.0
+    for i in range(n):
+        v2 = max(v2, f.v[i, 0] ** 2 + f.v[i, 1] ** 2 + f.v[i, 2] ** 2)
+    return math.sqrt(v2)

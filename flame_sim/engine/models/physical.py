@@ -1,0 +1,400 @@
+"""The physical model (`model: physical`, the default): the paper's step with the changes that
+make the flame converge to physics (issue 8), each a small cited function:
+
+- conservative transport: heat, fuel and oxidiser exchange with the symmetric pair weight
+  2m/(rho_i + rho_j), so the exchange alone conserves them (combustion.symmetric_pair_volume);
+- heat release as an input: a burning source injects fuel vapour at the rate its scene sets
+  (heat_release_w / heat of combustion) into the gas within h of it, weighted by the kernel
+  (combustion.inject_fuel); solids exchange heat but no fuel with the gas;
+- fuel meets air: an oxidiser fraction Y (1 in fresh air), a second-order reaction
+  fuel + s air -> products wherever T > T_ignite (combustion.burning_fuel_burnt), whatever the
+  fuel amount, bounded by the adiabatic flame temperature (combustion.cap_at_adiabatic);
+- Archimedes buoyancy g (1 - T_amb / T) (combustion.archimedes_buoyancy);
+- an ambient that pushes back: ghost air at rho_0, zero (ambient) pressure and the wind's
+  velocity around the gas (ghost_air.py, after Schechter and Bridson 2012), so the gas has full
+  neighbourhoods, sits near rho_0, and the pressure acts without the clamp.
+"""
+import math
+
+from numba import njit, prange
+
+from .. import resampling
+from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiabatic,
+                          inject_fuel, is_flame, laplacian_weight, symmetric_pair_volume,
+                          wind_relaxation_factor)
+from ..ghost_air import regenerate_ghosts
+from ..kernels import grad_poly6_factor, grad_spiky_factor, poly6
+from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, C_STEPS,
+                      K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY,
+                      K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL, K_KF, K_KH, K_LAPL_VISC,
+                      K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6, K_RESAMPLE, K_RHO0,
+                      K_SPACING, K_STIFFNESS, K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE,
+                      K_WX, K_WY, K_WZ, L_FUEL_BURNT, L_FUEL_INJECTED, L_FUEL_SHORTFALL,
+                      L_HEAT_FROM_SOLIDS, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
+                      M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
+                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
+from ..neighbors import range_index, row_first_bucket, row_ranges
+from ..particles import GAS, GHOST
+from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
+                   pressure_state_equation, viscosity_force_pair)
+from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
+                    sort_and_gather)
+from ..threads import PARALLEL
+from .paper import FASTMATH, MIN_DISTANCE_FRACTION, max_speed
+
+# A particle takes at most this fraction of pure fuel per step; the rest of a source's fuel is
+# counted as shortfall (only possible before the gas around a source has formed).
+MAX_INJECTED_FRACTION = 0.5
+# Resampling spares gas holding more fuel than this (it still burns where it meets air).
+KEEP_FUEL_ABOVE = 1e-3
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
+    """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
+    state equation (unclamped by default: with ghost air there is no free surface to clump).
+    Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
+    solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
+    gas/solid neighbours, and each gas particle's kernel weight of burning-source particles
+    (which source: source_of_slot[solid slot], -1 for none). Returns max gas density."""
+    h = c[K_H]
+    h2 = h * h
+    mass = c[K_MASS]
+    rho0 = c[K_RHO0]
+    c_poly6 = c[K_POLY6]
+    t_ign = c[K_TIGNITE]
+    f_min = c[K_FMIN]
+    clamp = c[K_CLAMP] > 0.5
+    mask = layout[0]
+    rho_max = 0.0
+    for i in prange(n):
+        kind = s.solid[i]
+        f.source_w[i] = 0.0
+        f.source_id[i] = -1
+        if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
+            f.rho[i] = rho0
+            f.p[i] = 0.0
+            f.flame_nbr[i] = 0
+            f.nbr_count[i] = 0
+            continue
+        acc = 0.0
+        flames = 0
+        count = 0
+        src_w = 0.0
+        src = -1
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            len1 = hi1 - lo1
+            for t in range(len1 + hi2 - lo2):
+                j = range_index(t, lo1, len1, lo2)
+                r0 = xi0 - s.x[j, 0]
+                r1 = xi1 - s.x[j, 1]
+                r2 = xi2 - s.x[j, 2]
+                rr = r0 * r0 + r1 * r1 + r2 * r2
+                if rr >= h2:
+                    continue
+                w = poly6(rr, h2, c_poly6)
+                acc += w
+                kj = s.solid[j]
+                if kj == GHOST:
+                    continue
+                count += 1
+                if is_flame(s.T[j], s.F[j], t_ign, f_min):
+                    flames += 1
+                if kj >= 0 and source_of_slot[kj] >= 0:
+                    src_w += w
+                    src = source_of_slot[kj]
+        f.flame_nbr[i] = flames
+        f.nbr_count[i] = count
+        if kind == GAS:
+            r = acc * mass
+            f.rho[i] = r
+            f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
+            f.source_w[i] = src_w
+            f.source_id[i] = src
+            rho_max = max(rho_max, r)
+        else:
+            f.rho[i] = rho0
+            f.p[i] = 0.0
+    return rho_max
+
+
+@njit(cache=True)
+def source_shares(f, n, sources):
+    """Per source: the total kernel weight of its gas neighbours (sources.total), so that each
+    gets its share of the source's fuel; a source with no gas next to it gets 0."""
+    for k in range(sources.total.shape[0]):
+        sources.total[k] = 0.0
+    for i in range(n):
+        k = f.source_id[i]
+        if k >= 0:
+            sources.total[k] += f.source_w[i]
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
+    """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
+    walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
+    normal of gas and solids, and the conservative exchange of heat (with gas and solids),
+    fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
+    the fuel of the sources (sources.rate kg/s, sources.total weight) and the reaction in closed
+    form. Ghost air and solids move with their velocity. Returns (max |a|, the operators'
+    largest diagonals (visc, heat, fuel), released heat / (m c_p), heat from solids / m, fuel
+    injected / m, fuel burnt / m, fuel short / m)."""
+    h = c[K_H]
+    h2 = h * h
+    mass = c[K_MASS]
+    c_grad_poly6 = c[K_GRAD_POLY6]
+    c_grad_spiky = c[K_GRAD_SPIKY]
+    c_lapl = c[K_LAPL_VISC]
+    kind_lapl = int(c[K_LAPLACIAN])
+    mu = c[K_MU]
+    nu = mu / c[K_RHO0]
+    k_h = c[K_KH]
+    k_f = c[K_KF]
+    t_ign = c[K_TIGNITE]
+    f_min = c[K_FMIN]
+    t_amb = c[K_TAMB]
+    q = c[K_HEAT_PER_FUEL]
+    stoich = c[K_STOICH]
+    decay = wind_relaxation_factor(dt, c[K_TAU])
+    r_min = MIN_DISTANCE_FRACTION * h
+    mask = layout[0]
+    a2max = 0.0
+    dvisc = 0.0
+    dheat = 0.0
+    dfuel = 0.0
+    released = 0.0
+    heat_solids = 0.0
+    injected = 0.0
+    burnt_total = 0.0
+    short = 0.0
+    for i in prange(n):
+        kind = s.solid[i]
+        is_gas = kind == GAS
+        burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+                f.normal[i, d] = 0.0
+            f.T[i] = s.T[i]
+            f.F[i] = s.F[i]
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        p_i = f.p[i]
+        rho_i = f.rho[i]
+        T_i = s.T[i]
+        F_i = s.F[i]
+        Y_i = s.Y[i]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        dT = 0.0
+        dF = 0.0
+        dY = 0.0
+        sum_visc = 0.0
+        sum_heat = 0.0
+        sum_fuel = 0.0
+        from_solids = 0.0
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            len1 = hi1 - lo1
+            for t in range(len1 + hi2 - lo2):
+                j = range_index(t, lo1, len1, lo2)
+                if j == i:
+                    continue
+                r0 = xi0 - s.x[j, 0]
+                r1 = xi1 - s.x[j, 1]
+                r2 = xi2 - s.x[j, 2]
+                rr = r0 * r0 + r1 * r1 + r2 * r2
+                if rr >= h2:
+                    continue
+                kj = s.solid[j]
+                r = math.sqrt(rr)
+                vol_j = mass / f.rho[j]
+                if kj != GHOST:  # the normal points into the gas and solids, not the air
+                    g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                    n0 += g * r0
+                    n1 += g * r1
+                    n2 += g * r2
+                if not is_gas:
+                    continue
+                if kj == GHOST:
+                    p_j = 0.0
+                elif kj >= 0:
+                    p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
+                else:
+                    p_j = f.p[j]
+                if r > r_min:
+                    fp = pressure_force_pair(vol_j, p_i, p_j,
+                                             grad_spiky_factor(r, h, c_grad_spiky))
+                    a0 += fp * r0
+                    a1 += fp * r1
+                    a2 += fp * r2
+                else:
+                    axis, sign = coincident_pair_axis(i, j)
+                    fp = pressure_force_pair(vol_j, p_i, p_j,
+                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                    if axis == 0:
+                        a0 += fp * sign
+                    elif axis == 1:
+                        a1 += fp * sign
+                    else:
+                        a2 += fp * sign
+                lap = c_lapl * (h - r)
+                fv = viscosity_force_pair(mu, vol_j, lap)
+                a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                sum_visc += vol_j * lap
+                if kj == GHOST:
+                    continue  # the air shell exchanges momentum only (zero scalar flux)
+                vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
+                w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                heat = k_h * w * (s.T[j] - T_i)
+                dT += heat
+                sum_heat += w
+                if kj >= 0:
+                    from_solids += heat
+                    continue  # solids exchange heat only: fuel comes from the source rate
+                kf_ij = k_f * 0.5 * (T_i + s.T[j])
+                dF += kf_ij * w * (s.F[j] - F_i)
+                dY += k_h * w * (s.Y[j] - Y_i)
+                sum_fuel += kf_ij * w
+        f.normal[i, 0] = n0
+        f.normal[i, 1] = n1
+        f.normal[i, 2] = n2
+        if not is_gas:  # a burning solid: only its normal
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+            f.T[i] = T_i
+            f.F[i] = F_i
+            f.Y[i] = Y_i
+            f.solid[i] = kind
+            continue
+        inv_rho = 1.0 / rho_i
+        a0 *= inv_rho
+        a1 *= inv_rho
+        a2 *= inv_rho
+        f.acc[i, 0] = a0
+        f.acc[i, 1] = a1
+        f.acc[i, 2] = a2
+        a2 += archimedes_buoyancy(T_i, t_amb, c[K_GRAVITY])
+        a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
+        dvisc = max(dvisc, nu * sum_visc)
+        dheat = max(dheat, k_h * sum_heat)
+        dfuel = max(dfuel, sum_fuel)
+        heat_solids += from_solids * dt
+        v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
+        v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
+        v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
+        f.v[i, 0] = v0
+        f.v[i, 1] = v1
+        f.v[i, 2] = v2
+        f.x[i, 0] = xi0 + v0 * dt
+        f.x[i, 1] = xi1 + v1 * dt
+        f.x[i, 2] = xi2 + v2 * dt
+        temp = T_i + dT * dt
+        fuel_now = max(F_i + dF * dt, 0.0)
+        air = min(max(Y_i + dY * dt, 0.0), 1.0)
+        k = f.source_id[i]
+        if k >= 0 and sources.total[k] > 0.0:
+            want = sources.rate[k] * dt * f.source_w[i] / sources.total[k] / mass
+            alpha = min(want, MAX_INJECTED_FRACTION)
+            short += want - alpha
+            before = fuel_now
+            fuel_now, air = inject_fuel(fuel_now, air, alpha)
+            injected += fuel_now - before
+        if T_i > t_ign:
+            burnt = burning_fuel_burnt(fuel_now, air, c[K_BURN], stoich, dt)
+            burnt = cap_at_adiabatic(burnt, temp, q, c[K_TCAP])
+            fuel_now -= burnt
+            air = max(air - stoich * burnt, 0.0)
+            temp += q * burnt
+            released += q * burnt
+            burnt_total += burnt
+        f.T[i] = max(temp, 1.0)
+        f.F[i] = fuel_now
+        f.Y[i] = air
+        f.solid[i] = kind
+    return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, injected,
+            burnt_total, short)
+
+
+@njit(cache=True, nogil=True)
+def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger, t_end,
+                  max_steps):
+    """Steps until the clock reaches t_end exactly, in the order of pseudo-code 1 (as the
+    paper model's step), plus: the ghost air is regenerated with each resampling, and the
+    sources' fuel is shared among the gas next to them (particles.Sources). Returns a STATUS_*
+    code; releases the GIL."""
+    capacity = f.x.shape[0]
+    mass = c[K_MASS]
+    source_of_slot = sources.of_slot
+    for _ in range(max_steps):
+        remaining = t_end - monitor[T_NOW]
+        if remaining <= 1e-12 * max(1.0, abs(t_end)):
+            monitor[T_NOW] = t_end
+            return STATUS_DONE
+        if counters[C_PENDING] != 0:
+            if not apply_pending_resampling(f, pending, c, counters, ledger, capacity, mass,
+                                            c[K_CP], True):
+                return STATUS_NEED_CAPACITY
+            counters[C_GHOST_PENDING] = 1
+        if counters[C_GHOST_PENDING] != 0 and c[K_GHOSTS] > 0.5:
+            if not regenerate_ghosts(f, counters, sites, c, capacity):
+                return STATUS_NEED_CAPACITY
+        counters[C_GHOST_PENDING] = 0
+        n = counters[C_N]
+        dt, code = choose_dt(c, monitor, remaining)
+        layout = sort_and_gather(f, s, g, n, c[K_H])
+        rho_max = density_pass(s, f, n, g.cell, g.bucket_start, layout, c, source_of_slot)
+        source_shares(f, n, sources)
+        (amax, dvisc, dheat, dfuel, released, heat_solids, injected, burnt,
+         short) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, sources)
+        for k in range(sources.rate.shape[0]):
+            if sources.rate[k] > 0.0 and sources.total[k] <= 0.0:
+                short += sources.rate[k] * dt / mass  # a source with no gas next to it yet
+        cp = c[K_CP]
+        ledger[L_HEAT_RELEASED] += mass * cp * released
+        ledger[L_HEAT_FROM_SOLIDS] += mass * cp * heat_solids
+        ledger[L_FUEL_INJECTED] += mass * injected
+        ledger[L_FUEL_BURNT] += mass * burnt
+        ledger[L_FUEL_SHORTFALL] += mass * short
+        monitor[M_RHO_MAX] = rho_max
+        monitor[M_TMAX] = max_gas_temperature(f, n)
+        monitor[M_AMAX] = amax
+        monitor[M_DIAG_VISC] = dvisc
+        monitor[M_DIAG_HEAT] = dheat
+        monitor[M_DIAG_FUEL] = dfuel
+        monitor[M_VMAX] = max_speed(f, n)
+        monitor[T_NOW] += dt
+        monitor[T_DT] = dt
+        if code != 8:
+            counters[C_DT_LIMIT] = code
+        counters[C_STEPS] += 1
+        if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+            resampling.mark_deletions(f, n, KEEP_FUEL_ABOVE, c[K_TIGNITE])
+            counters[C_PROPOSALS] = resampling.propose_additions(
+                f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
+                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+            counters[C_PENDING] = 1
+        elif c[K_RESAMPLE] <= 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+            counters[C_GHOST_PENDING] = 1  # no resampling: the air shell is still renewed
+    return STATUS_MAX_STEPS
