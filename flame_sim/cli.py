@@ -1,4 +1,4 @@
-"""`flame-sim`: the headless front end (run, replay, bench).
+"""`flame-sim`: the headless front end (run, replay, recover, bench).
 
 `run` needs no ROS graph. Recording sinks (MCAP, Rerun, PNG) live in `flame_sim.io.recording`
 and are imported only when asked for, so a plain run loads numpy and numba only.
@@ -7,31 +7,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 
-import yaml
-
-from .engine.config import DEFAULT_SCENE, SceneError, load_scene
+from .engine.config import DEFAULT_SCENE, SceneError, load_overrides, load_scene
 from .engine.model import ParameterError
-
-
-def _config_overrides(path: str | None) -> dict:
-    """A YAML of parameter overrides: {name: value} or {parameters: {name: value}}."""
-    if not path:
-        return {}
-    try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh) or {}
-    except OSError as exc:
-        raise SceneError(f"--config {path!r}: cannot read: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SceneError(f"--config {path!r}: not valid YAML: {exc}") from None
-    if isinstance(data, dict) and "parameters" in data:
-        data = data["parameters"]
-    if not isinstance(data, dict):
-        raise SceneError(f"--config {path!r}: expected a mapping of parameter names to values")
-    return data
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,6 +47,10 @@ def build_parser() -> argparse.ArgumentParser:
     rviewer.add_argument("--rerun", metavar="FILE.rrd")
     rviewer.add_argument("--rerun-spawn", action="store_true")
     rviewer.add_argument("--rerun-connect", metavar="URL")
+    recover = sub.add_parser("recover", help="rewrite the complete messages of a recording cut "
+                             "short (kill -9, power loss) into a valid, indexed MCAP file")
+    recover.add_argument("broken", metavar="BROKEN.mcap")
+    recover.add_argument("fixed", metavar="FIXED.mcap")
     bench = sub.add_parser("bench", help="speed, accuracy, stability and economy studies")
     bench.add_argument("study", nargs="?", default="all")
     bench.add_argument("--out", default="bench/results")
@@ -100,12 +85,16 @@ class Progress:
 
 def run_scene(args) -> dict:
     from .engine.simulation import Simulation
+    from .io.recording import signals
 
-    scene = load_scene(args.scene, _config_overrides(args.config))
+    scene = load_scene(args.scene, load_overrides(args.config))
     duration = scene.duration_s if args.duration is None else args.duration
     if not duration >= 0:
         raise SceneError(f"--duration: must be >= 0, got {duration}")
     sim = Simulation(scene, seed=args.seed, max_particles=args.max_particles)
+    # Ctrl-C or SIGTERM becomes SystemExit(128 + signal) between frames: the run stops there,
+    # its recordings are closed and its statistics so far are still printed
+    signals.install([])
     sinks = []
     if (args.rerun or args.rerun_spawn or args.rerun_connect or args.mcap or args.render
             or args.animation):
@@ -118,6 +107,7 @@ def run_scene(args) -> dict:
     frame = 1.0 / scene.frame_rate_hz
     progress = Progress(duration, enabled=True)
     record_s = 0.0
+    interrupted = None
     try:
         for sink in sinks:
             sink.on_frame(sim)
@@ -128,15 +118,41 @@ def run_scene(args) -> dict:
                 sink.on_frame(sim)
             record_s += time.perf_counter() - t_rec
             progress.update(sim.statistics())
+    except (KeyboardInterrupt, SystemExit) as exc:
+        code = exc.code if isinstance(exc, SystemExit) else 128 + signal.SIGINT
+        interrupted = code if isinstance(code, int) else 1
     finally:
         progress.close()
+        signals.begin_closing()
         for sink in sinks:
             sink.close()
     stats = sim.statistics()
     stats.update(scene=scene.name, first_step_s=first_step_s, recording_wall_s=record_s)
     for sink in sinks:
         stats.update(sink.summary())
+    if interrupted is not None:
+        for key, path in (("render_path", args.render), ("animation_path", args.animation)):
+            if path:
+                stats[key] = path
+        stats["interrupted"] = _signal_name(interrupted - 128)
+        stats["exit_code"] = interrupted
     return stats
+
+
+def _signal_name(signum: int) -> str:
+    try:
+        return signal.Signals(signum).name
+    except ValueError:
+        return str(signum)
+
+
+def _interruption_note(stats: dict) -> str:
+    """One line on stderr: where the run stopped and where its recordings are."""
+    files = [str(stats[k]) for k in ("mcap_path", "rerun_target", "render_path",
+                                     "animation_path") if stats.get(k)]
+    where = f"; recordings closed: {', '.join(files)}" if files else ""
+    return (f"flame-sim: interrupted by {stats['interrupted']} at t = "
+            f"{stats['sim_time_s']:.3f} s of simulated time{where}")
 
 
 def main(argv=None) -> int:
@@ -149,10 +165,16 @@ def main(argv=None) -> int:
             else:
                 for key, value in stats.items():
                     print(f"{key:>20}: {value}")
+            if "interrupted" in stats:
+                print(_interruption_note(stats), file=sys.stderr)
+                return stats["exit_code"]
             return 0
         if args.command == "replay":
             from .io.replay import main as replay_main
             return replay_main(args)
+        if args.command == "recover":
+            from .io.recover import main as recover_main
+            return recover_main(args)
         from .bench_cli import main as bench_main
         return bench_main(args)
     except (SceneError, ParameterError, ValueError) as exc:

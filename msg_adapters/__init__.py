@@ -25,6 +25,10 @@ Poses and wind (ValueError with the reason on NaN/inf, zero quaternion, unusable
 Time (stamp arguments accept float seconds, int nanoseconds or a builtin_interfaces/Time):
   time_from_seconds(s), time_from_nanoseconds(ns), to_time(stamp), seconds_from_time(t),
   nanoseconds_from_time(t), make_header(frame_id, stamp), clock_from_seconds(s) -> Clock
+Solids as shapes (visualization_msgs/MarkerArray, one CUBE/SPHERE/CYLINDER per solid):
+  solid_markers(solids, frame_id="", stamp=0.0, namespace="solids") -> MarkerArray
+      solids: (name, shape, size, position, quaternion xyzw, rgba 0..1)
+  shape_marker_type_and_scale(shape, size) -> (Marker type, Vector3 full extents)
 Diagnostics:
   diagnostics_from_statistics(stats, stamp=0.0, name=..., hardware_id="flame_sim",
                               level=None, message=None, extra=None) -> DiagnosticArray
@@ -35,6 +39,7 @@ from .diagnostics import (DEFAULT_KEYS, ERROR, OK, STALE, WARN, diagnostics_from
                           diagnostics_to_dict)
 from .geometry import (check_frame, pose_from_msg, pose_stamped, vector3_stamped,
                        wind_from_msg, yaw_quaternion)
+from .markers import shape_marker_type_and_scale, solid_markers
 from .pointcloud import (FIELD_NAMES, FLAME_DTYPE, POINT_STEP, FlameCloud,
                          flame_from_pointcloud, flame_point_fields, flame_points_array,
                          pack_rgb, pointcloud_from_flame, pointcloud_from_sim,
@@ -49,5 +54,6 @@ __all__ = [
     "flame_from_pointcloud", "flame_point_fields", "flame_points_array", "pack_rgb",
     "pointcloud_from_flame", "pointcloud_from_sim", "structured_from_pointcloud", "unpack_rgb",
     "clock_from_seconds", "make_header", "nanoseconds_from_time", "seconds_from_time",
-    "time_from_nanoseconds", "time_from_seconds", "to_time",
+    "time_from_nanoseconds", "time_from_seconds", "to_time", "solid_markers",
+    "shape_marker_type_and_scale",
 ]

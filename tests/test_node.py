@@ -122,7 +122,7 @@ def test_points_layout_frame_stamps_and_rate(env):
 
 def test_diagnostics(env):
     diag = env.probe.wait_for(lambda: env.probe.diagnostics and env.probe.diagnostics[-1]
-                              .get("flame_sim: simulation"), 10.0, "/diagnostics")
+                              .get("/flame_sim: simulation"), 10.0, "/diagnostics")
     for key in ("particles", "flame_particles", "step_time_ms", "dt_s", "real_time_factor",
                 "budget_hits", "falling_behind", "requested_real_time_factor"):
         assert key in diag, key
@@ -304,7 +304,7 @@ def test_pacing_follows_the_real_time_factor(env):
         assert sim_rate(fast) < 50.0 * 0.5
         probe.diagnostics.clear()
         diag = probe.wait_for(lambda: probe.diagnostics and probe.diagnostics[-1].get(
-            "flame_sim: simulation"), 10.0, "/diagnostics")
+            "/flame_sim: simulation"), 10.0, "/diagnostics")
         assert diag["falling_behind"] == "true" and "falling behind" in diag["_message"]
         assert int(diag["backlog_drops"]) > 0
     finally:
@@ -377,8 +377,9 @@ def test_start_up_values_namespace_and_sigterm(tmp_path):
         assert [parameter_value_to_python(v) for v in res.values] == [0.2, 20.0, "candle"]
         # the engine got both: its acoustic dt is at most C h / c = 0.2 * 6 mm / (20 m/s)
         diag = probe.wait_for(lambda: probe.diagnostics and float(
-            probe.diagnostics[-1]["flame_sim: simulation"].get("dt_s", 0)) > 0 and
-            probe.diagnostics[-1]["flame_sim: simulation"], 30.0, "a dt in /diagnostics")
+            probe.diagnostics[-1].get("/robot1/flame_sim: simulation", {}).get("dt_s", 0)) > 0
+            and probe.diagnostics[-1]["/robot1/flame_sim: simulation"], 30.0,
+            "a dt in /diagnostics")
         assert float(diag["dt_s"]) <= 0.2 * 0.006 / 20.0 * 1.001
         assert stop(proc, signal.SIGTERM) == 0
         assert "shutting down" in (tmp_path / "term.log").read_text()
@@ -425,7 +426,11 @@ def test_recordings_from_the_node(tmp_path):
                 np.testing.assert_array_equal(cloud.temperature, live.temperature)
                 matched += 1
     assert topics["/flame/points"] == "sensor_msgs/msg/PointCloud2"
-    assert topics["/clock"] == "rosgraph_msgs/msg/Clock"
+    # stamped with wall time (publish_clock is off): no /clock, as live
+    assert "/clock" not in topics
+    assert abs(max(received) * 1e-9 - time.time()) < 120.0
+    assert topics["/solids/wick/state"] == "geometry_msgs/msg/PoseStamped"
+    assert topics["/solids/markers"] == "visualization_msgs/msg/MarkerArray"
     assert topics["/diagnostics"] == "diagnostic_msgs/msg/DiagnosticArray"
     assert topics["/wind"] == "geometry_msgs/msg/Vector3Stamped"
     assert topics["/solids/wick/pose"] == "geometry_msgs/msg/PoseStamped"

@@ -13,9 +13,9 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from .model import FIELDS, ModelParameters, ParameterError, coerce
+from .safe_yaml import YamlRefused, load_yaml_file
 from .solids import SHAPES
 
 SCENE_NAMES = ("candle", "burner", "merge", "passing_plate", "wind")
@@ -222,11 +222,32 @@ def load_scene(name_or_path: str = DEFAULT_SCENE, overrides: dict | None = None)
     elif not path.suffix:
         scene_path(name_or_path)  # raises the unknown-scene error
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SceneError(f"scene {str(path)!r}: cannot read: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SceneError(f"scene {str(path)!r}: not valid YAML: {exc}") from None
+        data = load_yaml_file(path, "scene")
+    except YamlRefused as exc:
+        raise SceneError(str(exc)) from None
     return parse_scene(data, str(path), overrides)
+
+
+def load_overrides(path: str | None, label: str = "--config") -> dict:
+    """A YAML file of parameter overrides, {name: value} or {parameters: {name: value}},
+    checked here so that an error names this file (not the scene it is applied to). Shared by
+    `flame-sim run --config` and the node's config_file."""
+    if not path:
+        return {}
+    try:
+        data = load_yaml_file(path, label)
+    except YamlRefused as exc:
+        raise SceneError(str(exc)) from None
+    data = {} if data is None else data
+    if isinstance(data, dict) and "parameters" in data:
+        data = data["parameters"]
+    where = f"{label} {str(path)!r}"
+    if not isinstance(data, dict):
+        raise SceneError(f"{where}: expected a mapping of parameter names to values")
+    values = {}
+    for name, value in data.items():
+        try:
+            values[name] = coerce(str(name), value)
+        except ParameterError as exc:
+            raise SceneError(f"{where}: parameters.{exc}") from None
+    return values

@@ -34,9 +34,7 @@ class Recording:
         from mcap.exceptions import McapError
         from mcap.reader import make_reader
 
-        self.path = Path(path)
-        if not self.path.is_file():
-            raise RecordingError(f"{str(self.path)!r}: no such file")
+        self.path = _mcap_path(Path(path))
         with open(self.path, "rb") as fh:
             head = fh.read(len(MCAP_MAGIC))
             fh.seek(0, 2)
@@ -49,7 +47,7 @@ class Recording:
             raise RecordingError(
                 f"{str(self.path)!r}: truncated MCAP file (no footer; the recording was cut "
                 f"off before it was closed). {self._readable_count()} messages in its complete "
-                f"chunks can still be read, e.g. with mcap's StreamReader")
+                f"chunks can be saved: flame-sim recover {str(self.path)} FIXED.mcap")
         try:
             with open(self.path, "rb") as fh:
                 reader = make_reader(fh)
@@ -101,6 +99,29 @@ class Recording:
 
     def scene(self) -> dict:
         return self.metadata.get("flame_sim.scene", {})
+
+
+def _mcap_path(path: Path) -> Path:
+    """A .mcap file, or the one a rosbag2 directory names (metadata.yaml) or holds."""
+    if path.is_dir():
+        from flame_sim.engine.safe_yaml import YamlRefused, load_yaml_file
+        names = []
+        if (path / "metadata.yaml").is_file():
+            try:
+                info = load_yaml_file(path / "metadata.yaml", "rosbag2 metadata")
+                names = info["rosbag2_bagfile_information"]["relative_file_paths"]
+            except (YamlRefused, KeyError, TypeError) as exc:
+                raise RecordingError(f"{str(path)!r}: unusable rosbag2 metadata.yaml: "
+                                     f"{exc}") from None
+        else:
+            names = [p.name for p in sorted(path.glob("*.mcap"))]
+        if len(names) != 1 or not isinstance(names[0], str):
+            raise RecordingError(f"{str(path)!r}: a rosbag2 directory of one MCAP file was "
+                                 f"expected; it lists {len(names)} files")
+        path = path / Path(names[0]).name
+    if not path.is_file():
+        raise RecordingError(f"{str(path)!r}: no such file")
+    return path
 
 
 def message_class(type_name: str):
@@ -243,6 +264,8 @@ def to_rerun(recording: Recording, target: str) -> dict:
     sink.log_scene(solids)
     step = 0
     frames = 0
+    # the timeline starts at the first message (a node stamps with wall time: 56 years in)
+    t0 = recording.statistics.message_start_time if recording.statistics else 0
     try:
         # diagnostics first within one stamp: they carry the step count of that frame
         batch, batch_time = [], None
@@ -251,7 +274,7 @@ def to_rerun(recording: Recording, target: str) -> dict:
                 for ch, msg in sorted(batch, key=lambda cm: cm[0].topic != "/diagnostics"):
                     step, frames = _log_one(sink, ch, deserialize_message(msg.data,
                                                                           classes[ch.id]),
-                                            msg.log_time, step, frames, spacing, ma)
+                                            msg.log_time - t0, step, frames, spacing, ma)
                 if channel is None:
                     break
                 batch, batch_time = [], message.log_time
