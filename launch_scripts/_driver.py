@@ -1,5 +1,5 @@
 """What the demo driver nodes share: a steady-clock timer, time from the node's clock (the
-simulation's /clock when use_sim_time is true), and a clean stop on SIGINT and SIGTERM."""
+simulation's /clock when use_sim_time is true), and a clean stop on SIGINT, SIGTERM and SIGHUP."""
 from __future__ import annotations
 
 import signal
@@ -58,8 +58,8 @@ def run(node_factory, argv=None) -> int:
     argv = sys.argv if argv is None else argv
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
-    signal.signal(signal.SIGINT, lambda *_: stop.set())
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):  # SIGHUP: a closed terminal
+        signal.signal(sig, lambda *_: stop.set())
     try:
         node = node_factory()
     except ValueError as exc:

@@ -6,13 +6,17 @@
 
 Each node runs as a child process (`python -m <module> --ros-args ...`) in its own session, so a
 terminal's Ctrl-C reaches the launcher once and the launcher forwards it: SIGINT and SIGTERM
-are passed on to every child, which then get 10 s to exit before SIGTERM, then SIGKILL. When
-one child exits on its own, the others are stopped too, and the exit status is the first
-non-zero status of a child (0 when all exited cleanly).
+are passed on to every child, and SIGHUP (the terminal was closed) is passed on as SIGTERM;
+the children then get 10 s to exit before SIGTERM, then SIGKILL. A child also dies with the
+launcher: it is started with a parent-death signal (Linux prctl PR_SET_PDEATHSIG = SIGTERM),
+so a launcher killed with SIGKILL leaves no orphan publishing. When one child exits on its
+own, the others are stopped too, and the exit status is the first non-zero status of a child
+(0 when all exited cleanly).
 """
 from __future__ import annotations
 
 import argparse
+import ctypes
 import os
 import signal
 import subprocess
@@ -23,6 +27,24 @@ from pathlib import Path
 from .description import LAUNCHES, command_line, describe, resolve
 
 GRACE_S = 10.0
+PR_SET_PDEATHSIG = 1        # linux/prctl.h
+# what each signal the launcher receives is passed on to its children as
+FORWARDED = {signal.SIGINT: signal.SIGINT, signal.SIGTERM: signal.SIGTERM,
+             signal.SIGHUP: signal.SIGTERM}
+
+
+def die_with_parent(parent_pid: int):
+    """A preexec_fn: SIGTERM to this child when its parent dies (the setting survives exec).
+    If the parent is already gone (it died between fork and here), exit at once."""
+    def arrange():
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+        except (OSError, AttributeError):  # not Linux: the launcher's handlers still forward
+            return
+        if os.getppid() != parent_pid:
+            os._exit(1)
+    return arrange
 
 
 def parse_assignments(items) -> dict:
@@ -55,7 +77,8 @@ class Launcher:
         env = child_env()
         for name, cmd in self.commands:
             print(f"[flame-sim-launch] {name}: {' '.join(cmd)}", flush=True)
-            self.procs.append((name, subprocess.Popen(cmd, env=env, start_new_session=True)))
+            self.procs.append((name, subprocess.Popen(
+                cmd, env=env, start_new_session=True, preexec_fn=die_with_parent(os.getpid()))))
 
     def signal_all(self, sig):
         for _, proc in self.procs:
@@ -121,12 +144,12 @@ def main(argv=None) -> int:
         launcher._signal = signum
 
     launcher._signal = None
-    signal.signal(signal.SIGINT, forward)
-    signal.signal(signal.SIGTERM, forward)
+    for sig in FORWARDED:
+        signal.signal(sig, forward)
     launcher.start()
     code = launcher.wait()
     if launcher._signal is not None:
-        launcher.stop(launcher._signal)
+        launcher.stop(FORWARDED[launcher._signal])
         code = next((p.returncode for _, p in launcher.procs if p.returncode), 0)
     return code
 

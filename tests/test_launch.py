@@ -195,8 +195,8 @@ def test_launcher_stops_all_when_one_exits(tmp_path):
 def test_node_doc_lists_every_parameter():
     """docs/NODE.md names every parameter the node declares (model and node ones)."""
     from flame_sim.engine.model import FIELDS
-    from flame_sim.ros.node import _node_parameters
+    from flame_sim.ros.parameters import node_parameters
     text = (REPO / "docs" / "NODE.md").read_text()
-    names = list(FIELDS) + [p[0] for p in _node_parameters()]
+    names = list(FIELDS) + [p[0] for p in node_parameters()]
     missing = [n for n in names if f"`{n}`" not in text]
     assert not missing, missing

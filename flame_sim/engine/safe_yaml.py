@@ -26,27 +26,25 @@ class YamlRefused(ValueError):
     """A YAML file was refused; the message names the file and the reason."""
 
 
-class _BoundedLoader(yaml.SafeLoader):
-    """SafeLoader that counts aliases and nesting while it composes the node graph."""
+# libyaml's parser when present (some 20x faster than the pure-Python one)
+_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
-    def __init__(self, stream):
-        super().__init__(stream)
-        self.aliases = 0
-        self.depth = 0
 
-    def compose_node(self, parent, index):
-        if self.check_event(yaml.AliasEvent):
-            self.aliases += 1
-            if self.aliases > MAX_ALIASES:
-                raise YamlRefused(f"more than {MAX_ALIASES} aliases (*name)")
-            return super().compose_node(parent, index)
-        self.depth += 1
-        try:
-            if self.depth > MAX_DEPTH:
+def check_events(text: str):
+    """Nesting depth and alias count from the event stream, before any node is composed
+    (composing recurses once per level)."""
+    depth = aliases = 0
+    for event in yaml.parse(text, Loader=_LOADER):
+        if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+            depth += 1
+            if depth > MAX_DEPTH:
                 raise YamlRefused(f"nested deeper than {MAX_DEPTH} levels")
-            return super().compose_node(parent, index)
-        finally:
-            self.depth -= 1
+        elif isinstance(event, (yaml.SequenceEndEvent, yaml.MappingEndEvent)):
+            depth -= 1
+        elif isinstance(event, yaml.AliasEvent):
+            aliases += 1
+            if aliases > MAX_ALIASES:
+                raise YamlRefused(f"more than {MAX_ALIASES} aliases (*name)")
 
 
 def expanded_size(node) -> int:
@@ -77,7 +75,8 @@ def expanded_size(node) -> int:
 
 def load_yaml_text(text: str):
     """Parse one YAML document within the bounds; YamlRefused (or yaml.YAMLError) if not."""
-    loader = _BoundedLoader(text)
+    check_events(text)
+    loader = _LOADER(text)
     try:
         node = loader.get_single_node()
         if node is None:

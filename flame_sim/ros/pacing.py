@@ -108,6 +108,10 @@ class SimulationLoop:
         self.publisher.submit(self.publisher.capture(sim, stamp))
         if self.on_frame is not None:
             self.on_frame(sim)
+        self._refresh_stats()
+
+    def _refresh_stats(self):
+        """Engine held: the statistics for /diagnostics, at most every STATS_PERIOD_S."""
         now = time.monotonic()
         if now - self._last_stats >= STATS_PERIOD_S:
             self._last_stats = now
@@ -256,5 +260,7 @@ class SimulationLoop:
                          clock_lag_s=(latest - ref_ns) * 1e-9,
                          falling_behind=(latest - ref_ns) * 1e-9 > 3.0 / c.publish_rate_hz,
                          chunk_steps=self._chunk_steps)
-            if latest == ref_ns:
+            if latest == ref_ns:   # caught up: the statistics show the time reached
+                with self.lock:
+                    self._refresh_stats()
                 self._wait(CLOCK_POLL_S)
