@@ -238,6 +238,10 @@ def test_wall_stamps_solids_and_subscribers_with_their_own_qos(tmp_path):
 
 def publish_clock_ticks(node, start_ns, step_ns, count, pause_s):
     pub = node.create_publisher(Clock, "/clock", 10)
+    deadline = time.monotonic() + 20.0
+    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)   # the node's clock subscription first: ticks before it are lost
+    time.sleep(1.0)
     values = [start_ns + k * step_ns for k in range(count)]
     for v in values:
         pub.publish(Clock(clock=ma.time_from_nanoseconds(v)))
@@ -304,15 +308,17 @@ def test_lock_step_advances_by_exactly_the_clock_increments(tmp_path):
         probe.wait_for(lambda: any("waiting for /clock" in i[5] for i in statuses.named(name)),
                        180.0, "diagnostics waiting for /clock")
         start = 7000 * 10**9
-        _, values = publish_clock_ticks(probe.node, start, 10**7, 300, 0.002)
+        # one reading first: the node's t = 0 frame is stamped with it
+        publish_clock_ticks(probe.node, start, 10**7, 1, 0.0)
         first = probe.wait_first_cloud(proc, timeout=20.0)
-        advance = (values[-1] - first.stamp_ns) * 1e-9
-        assert advance > 2.0
+        assert first.stamp_ns == start
+        _, values = publish_clock_ticks(probe.node, start + 10**7, 10**7, 300, 0.002)
+        advance = (values[-1] - start) * 1e-9
         done = probe.wait_for(lambda: [i for i in statuses.named(name)
                                        if abs(sim_time(i) - advance) < 1e-5], 60.0,
                               f"the simulation to reach {advance:.3f} s")
         assert done[-1][6]["clock_mode"] == "lock_step"
-        published = set(values)
+        published = {start, *values}
         assert all(c.stamp_ns in published for c in probe.clouds)
         t_stop = time.monotonic()
         time.sleep(2.5)
