@@ -71,10 +71,11 @@ def bench_build(sizes, reps):
 def run_source(points, rate, duration, log_path):
     """Child process: frames of `points` synthetic particles through the node's publisher."""
     import rclpy
-    from flame_sim.ros.node import Frame, FramePublisher
+    from flame_sim.ros.outputs import FlameCloud, Frame, FramePublisher
     rclpy.init()
     node = rclpy.create_node("bench_source")
-    pub = FramePublisher(node, "world", False, latency_log=log_path)
+    cloud = FlameCloud(node)
+    pub = FramePublisher(node, [cloud], "world", latency_log=log_path)
     rng = np.random.default_rng(1)
     x = rng.normal(0, 0.02, (points, 3))
     t = rng.uniform(600, 2500, points)
@@ -84,7 +85,7 @@ def run_source(points, rate, duration, log_path):
     period = 1.0 / rate
     k = 0
     deadline = time.monotonic() + 60.0
-    while pub.points_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    while cloud.pub.get_subscription_count() == 0 and time.monotonic() < deadline:
         time.sleep(0.05)  # discovery first: frames nobody receives would not be latencies
     t_next = time.monotonic() + 0.5
     t_end = t_next + duration
@@ -93,7 +94,7 @@ def run_source(points, rate, duration, log_path):
         if delay > 0:
             time.sleep(delay)
         k += 1
-        pub.submit(Frame(k * 1_000_000, x, t, f, time.monotonic_ns()))
+        pub.submit(Frame(k * 1_000_000, time.monotonic_ns(), {cloud.name: (x, t, f)}))
         t_next += period
     time.sleep(0.5)
     pub.close()
@@ -107,7 +108,7 @@ class Subscriber:
         from rclpy.executors import SingleThreadedExecutor
         from sensor_msgs.msg import PointCloud2
 
-        from flame_sim.ros.node import POINTS_QOS
+        from flame_sim.ros.outputs import POINTS_QOS
         self.rclpy = rclpy
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=domain)
@@ -203,8 +204,10 @@ def bench_node(duration, domain, rate_hz=30.0):
     sub.node.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: diags.append((time.monotonic(), ma.diagnostics_to_dict(m))), 10)
+    # publish_clock: stamps are simulation time, so the stamps measure the achieved factor
     proc = subprocess.Popen([sys.executable, "-m", "flame_sim.ros.node", "--ros-args", "-p",
-                             f"publish_rate_hz:={rate_hz}"], env=env, cwd=REPO,
+                             f"publish_rate_hz:={rate_hz}", "-p", "publish_clock:=true"],
+                            env=env, cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 180
     while not sub.recv and time.monotonic() < deadline:
@@ -224,7 +227,7 @@ def bench_node(duration, domain, rate_hz=30.0):
     lat, pub_part = join_latency(log, sub.recv)
     os.unlink(log)
     # every /diagnostics of the measurement window (each is the last 2 s of wall time)
-    last = [d["flame_sim: simulation"] for t, d in diags if t >= t0 + 2.0]
+    last = [d["/flame_sim: simulation"] for t, d in diags if t >= t0 + 2.0]
     rtf_diag = [float(d["real_time_factor"]) for d in last]
     behind = [d["falling_behind"] == "true" for d in last]
     points = int(np.median([w for _, w in sub.recv.values()]))

@@ -268,8 +268,29 @@ def test_bad_inputs_are_refused_and_named(env):
     assert re.search(r"solids/ghost/pose: solid 'ghost' does not exist", log), log[-2000:]
     assert re.search(r"solids/wick/pose: solid 'wick' is not kinematic", log), log[-2000:]
     assert re.search(r"wind: message flood", log), (k, log[-2000:])
+    # each refusal names its topic once, fully qualified: "/solids/plate/pose: why; refused"
+    refusals = [line.split("]: ", 1)[1] for line in log.splitlines() if "; refused" in line]
+    assert len(refusals) >= len(BAD_INPUTS) - 1, refusals
+    for text in refusals:
+        assert re.match(r"^/(solids/plate/pose|wind): ", text), text
+        assert text.count("solids/plate/pose") + text.count("wind:") == 1, text
     probe.node.destroy_publisher(ghost)
     probe.node.destroy_publisher(wick)
+
+
+def test_transient_local_subscriber_is_told_the_option(env):
+    """A transient-local subscriber (an RViz option) cannot match the default volatile cloud:
+    the node names the parameter that serves it."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    sub = env.probe.node.create_subscription(PointCloud2, "flame/points", lambda m: None, qos)
+    try:
+        env.probe.wait_for(lambda: "durability:=transient_local" in env.log.read_text(), 15.0,
+                           "the node's hint about durability")
+    finally:
+        env.probe.node.destroy_subscription(sub)
+    assert "/flame/points: a subscriber asks for a QoS" in env.log.read_text()
 
 
 def set_node_param(env, **values):
