@@ -256,19 +256,34 @@ def sim_time(item) -> float:
     return float(item[6]["sim_time_s"])
 
 
+DIAG_NAME = "/flame_sim: simulation"
+
+
+def node_waiting_for_clock(tmp_path, domain, params, probe_name):
+    """A use_sim_time node, started and compiled, saying in /diagnostics that it waits."""
+    proc = start_node(domain, tmp_path / "node.log", {"use_sim_time": True, **params})
+    probe = Probe(domain, probe_name)
+    statuses = Statuses(probe)
+    try:
+        probe.wait_for(lambda: any("waiting for /clock" in i[5]
+                                   for i in statuses.named(DIAG_NAME)),
+                       180.0, "diagnostics waiting for /clock")
+    except BaseException:
+        proc.kill()
+        probe.close()
+        raise
+    return proc, probe, statuses
+
+
 def test_outside_clock_paces_the_simulation(tmp_path):
     """use_sim_time: before any /clock, /diagnostics keeps reporting "waiting for /clock" and
     no cloud is sent; then clouds are stamped with the outside clock, the simulation runs at
     the requested factor of it, and stops when it stops, while /diagnostics goes on."""
-    domain = domain_id(15)
-    proc = start_node(domain, tmp_path / "node.log", {
-        "use_sim_time": True, "publish_rate_hz": 10.0, "real_time_factor": 0.5})
-    probe = Probe(domain, "probe_clock")
-    statuses = Statuses(probe)
-    name = "/flame_sim: simulation"
+    proc, probe, statuses = node_waiting_for_clock(
+        tmp_path, domain_id(15), {"publish_rate_hz": 10.0, "real_time_factor": 0.5},
+        "probe_clock")
+    name = DIAG_NAME
     try:
-        probe.wait_for(lambda: any("waiting for /clock" in i[5] for i in statuses.named(name)),
-                       180.0, "diagnostics waiting for /clock")
         t0 = time.monotonic()
         time.sleep(2.5)
         assert len(statuses.named(name, t0)) >= 2 and not probe.clouds
@@ -298,15 +313,10 @@ def test_lock_step_advances_by_exactly_the_clock_increments(tmp_path):
     """lock_step: an outside clock five times faster than this machine can simulate; no time
     is dropped: the simulation ends exactly at the clock's advance, every cloud is stamped with
     a clock reading, and /diagnostics keeps reporting once the clock stops."""
-    domain = domain_id(16)
-    proc = start_node(domain, tmp_path / "node.log", {
-        "use_sim_time": True, "lock_step": True, "publish_rate_hz": 20.0})
-    probe = Probe(domain, "probe_lock")
-    statuses = Statuses(probe)
-    name = "/flame_sim: simulation"
+    proc, probe, statuses = node_waiting_for_clock(
+        tmp_path, domain_id(16), {"lock_step": True, "publish_rate_hz": 20.0}, "probe_lock")
+    name = DIAG_NAME
     try:
-        probe.wait_for(lambda: any("waiting for /clock" in i[5] for i in statuses.named(name)),
-                       180.0, "diagnostics waiting for /clock")
         start = 7000 * 10**9
         # one reading first: the node's t = 0 frame is stamped with it
         publish_clock_ticks(probe.node, start, 10**7, 1, 0.0)
