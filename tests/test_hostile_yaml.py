@@ -81,6 +81,14 @@ def test_a_few_aliases_are_still_fine(tmp_path):
     assert [s.size for s in scene.solids] == [(0.003,), (0.003,)]
 
 
+def test_a_non_unit_quaternion_in_a_scene_is_refused(tmp_path):
+    path = tmp_path / "q.yaml"
+    path.write_text("name: q\nsolids:\n  - {name: a, shape: sphere, size: [0.003], "
+                    "orientation_xyzw: [0, 0, 0, 0.5]}\n")
+    with pytest.raises(SceneError, match=r"orientation_xyzw: .* has norm 0.5"):
+        load_scene(str(path))
+
+
 def test_config_errors_name_the_config_file(tmp_path):
     config = tmp_path / "my_params.yaml"
     config.write_text("cfl_number: 7\n")

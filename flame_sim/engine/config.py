@@ -135,8 +135,12 @@ def _solid(data, key) -> SolidSpec:
     size = _vector(data["size"], f"{key}.size", _SIZE_LENGTH[shape], 1e-5, 100.0)
     orientation = _vector(data.get("orientation_xyzw", (0, 0, 0, 1)),
                           f"{key}.orientation_xyzw", 4, -1.0, 1.0)
-    if math.sqrt(sum(c * c for c in orientation)) < 1e-6:
+    norm = math.sqrt(sum(c * c for c in orientation))
+    if norm < 1e-6:
         raise SceneError(f"{key}.orientation_xyzw: quaternion must be non-zero")
+    if abs(norm - 1.0) > 1e-3:  # a typo, not a rotation: refused rather than normalised
+        raise SceneError(f"{key}.orientation_xyzw: quaternion {list(orientation)} has norm "
+                         f"{norm:.4g}; expected a unit quaternion")
     for flag in ("kinematic", "hollow"):
         if flag in data and not isinstance(data[flag], bool):
             raise SceneError(f"{key}.{flag}: expected true/false, got {data[flag]!r}")
