@@ -210,6 +210,30 @@ def test_diagnostics_builder():
     assert ma.diagnostics_to_dict(warn)["flame_sim: simulation"]["_message"] == "falling behind"
 
 
+def test_solid_markers_shapes_poses_and_serialisation():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    q = ma.yaw_quaternion(0.5)
+    solids = [("plate", "plate", [0.1, 0.05, 0.003], [0.0, 0.0, 0.02], q, (0.5, 0.5, 0.5, 1.0)),
+              ("ball", "sphere", [0.01], [1.0, 2.0, 3.0], [0, 0, 0, 1], (1.0, 0.5, 0.0, 1.0)),
+              ("wick", "cylinder", [0.003, 0.006], [0, 0, 0.003], [0, 0, 0, 1], (1, 1, 1, 1))]
+    msg = deserialize_message(serialize_message(ma.solid_markers(solids, "world", 7.5)),
+                              MarkerArray)
+    got = [(m.text, m.id, m.type, m.scale.x, m.scale.y, m.scale.z) for m in msg.markers]
+    assert got == [("plate", 0, Marker.CUBE, 0.1, 0.05, 0.003),
+                   ("ball", 1, Marker.SPHERE, 0.02, 0.02, 0.02),
+                   ("wick", 2, Marker.CYLINDER, 0.006, 0.006, 0.006)]
+    plate = msg.markers[0]
+    assert plate.header.frame_id == "world" and plate.header.stamp.sec == 7
+    assert (plate.pose.orientation.z, plate.pose.orientation.w) == pytest.approx(
+        (math.sin(0.25), math.cos(0.25)))
+    assert msg.markers[1].pose.position.y == 2.0 and msg.markers[1].color.g == 0.5
+    assert all(m.action == Marker.ADD and m.ns == "solids" for m in msg.markers)
+    with pytest.raises(ValueError, match="unknown shape"):
+        ma.solid_markers([("x", "torus", [1], [0, 0, 0], [0, 0, 0, 1], (1, 1, 1, 1))])
+
+
 def test_adapters_do_not_import_rclpy_node_machinery():
     code = ("import sys, msg_adapters; "
             "print('rclpy' in sys.modules, 'rerun' in sys.modules, 'mcap' in sys.modules)")

@@ -106,20 +106,22 @@ class SimulationClock:
     def __init__(self, node):
         self.node = node
         self.pub = node.create_publisher(Clock, CLOCK_TOPIC, CLOCK_QOS)
+        self._lock = threading.Lock()   # stop() (executor) against publish (publisher)
 
     def capture(self, sim):
         return None   # the frame's stamp is the simulation time in this mode
 
     def publish(self, _data, stamp_ns, _frame_id):
-        pub = self.pub
-        if pub is None:
-            return []
-        msg = Clock(clock=ma.time_from_nanoseconds(stamp_ns))
-        pub.publish(msg)
+        with self._lock:
+            if self.pub is None:
+                return []
+            msg = Clock(clock=ma.time_from_nanoseconds(stamp_ns))
+            self.pub.publish(msg)
         return [(CLOCK_TOPIC, msg)]
 
     def stop(self):
-        pub, self.pub = self.pub, None
+        with self._lock:
+            pub, self.pub = self.pub, None
         if pub is not None:
             self.node.destroy_publisher(pub)
 
