@@ -386,9 +386,11 @@ def test_kill_9_then_recover_then_anyreader(tmp_path):
     assert not list(tmp_path.glob(".fixed.mcap.*"))   # no temporary file left behind
 
 
-def test_replay_reads_a_rosbag2_directory_and_an_interrupted_run_reports(tmp_path):
-    """`flame-sim run --mcap DIR` writes a rosbag2 directory; SIGINT mid-run still prints the
-    statistics so far and where the recording is; `flame-sim replay DIR` reads it."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGHUP])
+def test_replay_reads_a_rosbag2_directory_and_an_interrupted_run_reports(tmp_path, sig):
+    """`flame-sim run --mcap DIR` writes a rosbag2 directory; Ctrl-C (or a closed terminal)
+    mid-run still prints the statistics so far and where the recording is; `flame-sim replay
+    DIR` reads it."""
     bag = tmp_path / "run_bag"
     proc = subprocess.Popen([FLAME_SIM, "run", "--duration", "60", "--mcap", str(bag),
                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -397,11 +399,11 @@ def test_replay_reads_a_rosbag2_directory_and_an_interrupted_run_reports(tmp_pat
     while time.monotonic() < deadline and not (bag / "run_bag_0.mcap").is_file():
         time.sleep(0.2)
     time.sleep(3.0)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     stdout, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 128 + sig, stderr
     stats = json.loads(stdout.strip().splitlines()[-1])
-    assert stats["interrupted"] == "SIGINT" and 0 < stats["sim_time_s"] < 60
+    assert stats["interrupted"] == sig.name and 0 < stats["sim_time_s"] < 60
     assert f"recordings closed: {bag}" in stderr and "Traceback" not in stderr
     out = subprocess.run([FLAME_SIM, "replay", str(bag), "--rerun", str(tmp_path / "b.rrd")],
                          capture_output=True, text=True, timeout=120)

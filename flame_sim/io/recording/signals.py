@@ -1,8 +1,9 @@
-"""Ctrl-C and SIGTERM that leave recordings valid.
+"""Ctrl-C, SIGTERM and SIGHUP that leave recordings valid.
 
 Python's default SIGTERM ends the process at once (no `finally`, no footer: a truncated .rrd
-and an MCAP without its summary). `install()` turns SIGINT and SIGTERM into SystemExit(128 +
-signal) raised in the main thread, so the CLI's `finally` closes every sink. A signal that lands
+and an MCAP without its summary), and so does SIGHUP (the terminal was closed). `install()`
+turns the three into SystemExit(128 + signal) raised in the main thread, so the CLI's `finally`
+closes every sink. A signal that lands
 inside a write is held until the write is done (a half-added message would corrupt the chunk),
 and once closing has begun further signals (an impatient second Ctrl-C) are only noted. Sinks
 still open at interpreter exit are closed by an atexit hook (a signal during start-up).
@@ -83,6 +84,6 @@ def install(sinks: list):
     if _state.installed or not _in_main_thread():
         return
     _state.installed = True
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
         signal.signal(sig, _handler)
     atexit.register(_close_all)
