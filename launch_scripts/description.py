@@ -62,6 +62,9 @@ def _sim_arguments(scene: str, publish_clock: str):
         Argument("real_time_factor", "1.0", "simulated seconds per wall second"),
         Argument("frame_id", "world", "frame of flame/points"),
         Argument("publish_clock", publish_clock, "publish /clock (simulation time)"),
+        Argument("use_sim_time", "false", "follow an outside /clock (not with publish_clock)"),
+        Argument("lock_step", "false", "with use_sim_time: advance by exactly its increments"),
+        Argument("durability", "volatile", "volatile | transient_local (clouds, solid states)"),
         Argument("rerun", "''", "'' | spawn | rerun+http://host:port/proxy | file.rrd"),
         Argument("mcap_path", "''", "record to this MCAP file ('' = off)"),
     )
@@ -69,7 +72,7 @@ def _sim_arguments(scene: str, publish_clock: str):
 
 def _sim_node():
     names = ("scene", "config_file", "publish_rate_hz", "real_time_factor", "frame_id",
-             "publish_clock", "rerun", "mcap_path")
+             "publish_clock", "use_sim_time", "lock_step", "durability", "rerun", "mcap_path")
     return NodeSpec("flame_sim_node", "flame_sim", {n: Arg(n) for n in names})
 
 
