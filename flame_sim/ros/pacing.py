@@ -159,7 +159,7 @@ class SimulationLoop:
         drops = 0
         origin_ref = origin_sim = 0.0
         next_frame = 0.0
-        first = True
+        last_now = None
         while not c.stop.is_set():
             ref_ns = self._reference()
             if ref_ns is None:
@@ -167,11 +167,12 @@ class SimulationLoop:
                 c.rebase = True
                 continue
             now = ref_ns * 1e-9
-            if first:
-                first = False
+            if last_now is None:
                 with self.lock:
                     self._emit(ref_ns)
-            if c.rebase or now < origin_ref:   # an outside clock went back: a new start
+            went_back = last_now is not None and now < last_now   # an outside clock's reset
+            last_now = now
+            if c.rebase or went_back:
                 c.rebase = False
                 origin_ref, origin_sim = now, sim.time
                 next_frame = now + 1.0 / c.publish_rate_hz
@@ -202,8 +203,7 @@ class SimulationLoop:
                            else CLOCK_POLL_S)
             if c.rebase or c.paused or c.stop.is_set():
                 continue
-            ref_ns = self.clock.reference_ns()
-            now = ref_ns * 1e-9
+            now = last_now = ref_ns * 1e-9   # the reading that reached the frame time
             with self.lock:
                 self._emit(ref_ns)
             window.append((now, sim.time))
@@ -230,13 +230,15 @@ class SimulationLoop:
         sim, c = self.sim, self.control
         origin_ns = None
         origin_sim = 0.0
-        last_frame_ns = None
+        last_frame_ns = last_ns = None
         while not c.stop.is_set():
             ref_ns = self._reference()
             if ref_ns is None:
                 self._wait(CLOCK_POLL_S)
                 continue
-            if c.rebase or origin_ns is None or ref_ns < (last_frame_ns or 0):
+            went_back = last_ns is not None and ref_ns < last_ns   # an outside clock's reset
+            last_ns = ref_ns
+            if c.rebase or origin_ns is None or went_back:
                 c.rebase = False
                 origin_ns, origin_sim = ref_ns, sim.time
                 last_frame_ns = None
