@@ -303,6 +303,11 @@ def test_outside_clock_paces_the_simulation(tmp_path):
         time.sleep(2.5)
         assert not probe.clouds_since(t_stop), "clouds while the outside clock stands still"
         assert len(statuses.named(name, t_stop)) >= 2, "diagnostics went silent"
+        # the outside simulation restarts its clock: the flame follows from there
+        t_back = time.monotonic()
+        publish_clock_ticks(probe.node, start, 10**7, 200, 0.01)
+        again = probe.clouds_since(t_back)
+        assert len(again) > 5 and all(start <= c.stamp_ns <= start + 2 * 10**9 for c in again)
     finally:
         rc = stop(proc)
         probe.close()

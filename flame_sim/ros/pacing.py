@@ -196,6 +196,9 @@ class SimulationLoop:
             # a teleport (no time between them), and the solid would lose its velocity.
             while not c.stop.is_set() and not c.rebase and not c.paused:
                 ref_ns = self.clock.reference_ns()
+                if ref_ns is not None and ref_ns * 1e-9 < last_now:
+                    c.rebase = True   # the outside clock restarted below this frame
+                    break
                 if ref_ns is not None and ref_ns * 1e-9 >= next_frame:
                     break
                 delay = (next_frame - ref_ns * 1e-9) if ref_ns is not None else CLOCK_POLL_S
