@@ -1,4 +1,4 @@
-"""`flame_sim_node`: the ROS 2 node around the engine; flame_sim/ros is the only part with rclpy.
+"""`flame_sim_node`: the ROS 2 node around the engine (the engine itself never imports rclpy).
 
 The node is a composition of parts, each in its own module (docs/NODE.md):
 - parameters.py  its own parameters and the model's, declared and checked;
