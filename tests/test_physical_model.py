@@ -20,8 +20,8 @@ def _cloud(seed, n=343, spacing=0.003, jitter=0.3):
     g = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
     x = g * spacing + rng.uniform(-jitter, jitter, g.shape) * spacing
     x[::5] *= 1.0 + 0.2 * rng.random((len(x[::5]), 1))  # uneven density: the paper's weights
-    return x, rng.normal(0, 0.1, x.shape), rng.uniform(300, 1800, len(x)), rng.uniform(0, 1,
-                                                                                     len(x))
+    n = len(x)
+    return x, rng.normal(0, 0.1, x.shape), rng.uniform(300, 1800, n), rng.uniform(0, 1, n)
 
 
 @pytest.mark.parametrize("laplacian,kind", [(0, "mueller"), (1, "brookshaw")])

@@ -23,8 +23,12 @@ def _window(rows, t0, t1, column):
     return np.array([r[column] for r in rows if t0 <= r[0] <= t1 + 1e-9])
 
 
-def test_candle_reaches_a_candle_sized_steady_state():
-    rows = _series("candle", 3.0)
+MODELS = ["physical", "paper"]
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_candle_reaches_a_candle_sized_steady_state(model):
+    rows = _series("candle", 3.0, model=model)
     count_a, count_b = _window(rows, 1.0, 2.0, 1).mean(), _window(rows, 2.0, 3.0, 1).mean()
     height_a, height_b = _window(rows, 1.0, 2.0, 2).mean(), _window(rows, 2.0, 3.0, 2).mean()
     assert abs(count_a - count_b) < 0.2 * count_b      # settled
@@ -34,8 +38,9 @@ def test_candle_reaches_a_candle_sized_steady_state():
     assert 1300 < peak < 2300                          # a real candle peaks near 1670 K
 
 
-def test_passing_plate_shrinks_the_flame_and_it_recovers():
-    rows = _series("passing_plate", 4.0)
+@pytest.mark.parametrize("model", MODELS)
+def test_passing_plate_shrinks_the_flame_and_it_recovers(model):
+    rows = _series("passing_plate", 4.0, model=model)
     before = _window(rows, 0.8, 1.5, 2).mean()
     during = _window(rows, 1.8, 2.3, 2).min()
     after = _window(rows, 3.2, 4.0, 2).mean()
@@ -43,8 +48,9 @@ def test_passing_plate_shrinks_the_flame_and_it_recovers():
     assert after > 0.85 * before
 
 
-def test_wind_moves_the_flame_downwind_and_shortens_it():
-    rows = _series("wind", 4.5)
+@pytest.mark.parametrize("model", MODELS)
+def test_wind_moves_the_flame_downwind_and_shortens_it(model):
+    rows = _series("wind", 4.5, model=model)
     calm_x, windy_x = _window(rows, 0.8, 1.5, 4).mean(), _window(rows, 2.0, 3.0, 4).mean()
     # medians: a gust may tear off a puff of flame that flies high for a frame
     calm_h, windy_h = np.median(_window(rows, 0.8, 1.5, 2)), np.median(_window(rows, 2.0, 3.0, 2))
@@ -71,7 +77,7 @@ def _clusters(x, link):
 
 
 def test_two_flames_merge_into_one():
-    sim = Simulation(load_scene("merge"))
+    sim = Simulation(load_scene("merge", {"model": "paper"}))
     link = sim.params.support_radius_m
     sim.advance(0.04)
     x, _, _ = sim.flame_particles()
@@ -87,8 +93,9 @@ def test_two_flames_merge_into_one():
     assert np.mean(merged) > 0.8  # one flame, burning across the gap, nearly all the time
 
 
-def test_burner_is_burner_sized():
-    rows = _series("burner", 2.0, every=0.2)
+@pytest.mark.parametrize("model", MODELS)
+def test_burner_is_burner_sized(model):
+    rows = _series("burner", 2.0, every=0.2, model=model)
     height = _window(rows, 1.0, 2.0, 2).mean()
     assert 0.08 < height < 0.6
     sim = rows[-1][-1]
