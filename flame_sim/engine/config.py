@@ -76,6 +76,7 @@ class Scene:
     duration_s: float = 3.0
     frame_rate_hz: float = 30.0
     gas_block: GasBlock | None = None
+    probes: tuple = ()    # ProbeSpec: where the scene's temperature probes sit
 
     def with_parameters(self, **changes) -> "Scene":
         return dataclasses.replace(self, parameters=self.parameters.replace(**changes))
@@ -162,7 +163,7 @@ def parse_scene(data, source: str = "scene", overrides: dict | None = None) -> S
 
 def _parse_scene(data, overrides) -> Scene:
     allowed = {"name", "description", "parameters", "solids", "wind", "duration_s",
-               "frame_rate_hz", "gas_block"}
+               "frame_rate_hz", "gas_block", "probes"}
     _check_keys(data, allowed, ("name",), "")
     params = dict(data.get("parameters") or {})
     if not isinstance(params, dict):
@@ -204,7 +205,42 @@ def _parse_scene(data, overrides) -> Scene:
         wind=_keyframes(data.get("wind", [0.0, 0.0, 0.0]), "wind"),
         duration_s=_number(data.get("duration_s", 3.0), "duration_s", 0.0, 1e6),
         frame_rate_hz=_number(data.get("frame_rate_hz", 30.0), "frame_rate_hz", 0.1, 1e4),
-        gas_block=gas)
+        gas_block=gas, probes=parse_probes(data.get("probes"), names))
+
+
+@dataclass(frozen=True)
+class ProbeSpec:
+    """A temperature / heat-flux probe: `position` in the world, or in the frame of the solid
+    named by `attach_to` (then it moves with that solid)."""
+    name: str
+    position: tuple
+    attach_to: str | None = None
+
+
+def parse_probes(data, solid_names) -> tuple:
+    """The scene's `probes:` list: [{name, position: [x, y, z], attach_to: solid}, ...]."""
+    if data is None:
+        return ()
+    if not isinstance(data, list):
+        raise SceneError("probes: expected a list")
+    probes = []
+    for i, item in enumerate(data):
+        key = f"probes[{i}]"
+        _check_keys(item, {"name", "position", "attach_to"}, ("name", "position"), key)
+        name = item["name"]
+        if (not isinstance(name, str) or not name or not name[0].isalpha()
+                or not name.replace("_", "").isalnum()):
+            raise SceneError(f"{key}.name: must be a ROS name (letters, digits, _), got {name!r}")
+        attach = item.get("attach_to")
+        if attach is not None and attach not in solid_names:
+            raise SceneError(f"{key}.attach_to: no solid {attach!r} in the scene (solids: "
+                             f"{', '.join(solid_names) or 'none'})")
+        probes.append(ProbeSpec(name, _vector(item["position"], f"{key}.position", 3, -1e4, 1e4),
+                                attach))
+    names = [p.name for p in probes]
+    if len(set(names)) != len(names):
+        raise SceneError(f"probes: names must be unique, got {names}")
+    return tuple(probes)
 
 
 def scene_path(name: str) -> Path:

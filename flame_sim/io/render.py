@@ -19,31 +19,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..sensors.colors import blackbody_rgb, opacity
-
-DEFAULT_BLUR = 0.5        # share of the previous frame kept (paper 5.5: "a fixed ratio")
-DEFAULT_EXPOSURE = 1.2
-CORE_FRACTION = 0.35      # opaque centre of a sprite, as a fraction of its radius
-SPRITE_SCALE = 1.3        # sprite radius over the particle spacing: neighbours overlap
-SOLID_RGB = np.array([0.10, 0.10, 0.11])  # linear grey of solids
-
-
-def srgb_to_linear(c):
-    c = np.asarray(c, dtype=float)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def linear_to_srgb(c):
-    c = np.clip(np.asarray(c, dtype=float), 0.0, 1.0)
-    return np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
+# the sprite, blur, exposure and sRGB pieces are shared with the live colour camera
+from ..sensors.sprites import (CORE_FRACTION, DEFAULT_BLUR, DEFAULT_EXPOSURE,  # noqa: F401
+                               SOLID_RGB, SPRITE_SCALE, linear_to_srgb, sprite_profile,
+                               srgb_to_linear)
 
 
 def sprite_kernel(radius_px: float, core_fraction: float = CORE_FRACTION) -> np.ndarray:
-    """A square sprite: 1 inside the core, a smooth (1 - s^2)^2 fall-off to 0 at the rim."""
+    """A square sprite of sprite_profile: 1 inside the core, 0 beyond the radius."""
     r = max(1, int(np.ceil(radius_px)))
     yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    d = np.hypot(xx, yy) / max(radius_px, 1e-9)
-    s = np.clip((d - core_fraction) / (1.0 - core_fraction), 0.0, 1.0)
-    return np.where(d <= 1.0, (1.0 - s * s) ** 2, 0.0)
+    return sprite_profile(np.hypot(xx, yy) / max(radius_px, 1e-9), core_fraction)
 
 
 @dataclass

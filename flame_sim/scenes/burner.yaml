@@ -26,3 +26,8 @@ solids:
     size: [0.12, 0.12, 0.03]
     position: [0.0, 0.0, -0.06]
     temperature_k: 300.0
+probes:                         # where a robot's sensors would sit
+  - name: side                  # half a metre from the burner's axis, at mid-flame height
+    position: [0.5, 0.0, 0.1]
+  - name: plume                 # in the plume, 40 cm above the burner
+    position: [0.0, 0.0, 0.4]

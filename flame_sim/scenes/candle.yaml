@@ -16,3 +16,8 @@ solids:
     position: [0.0, 0.0, -0.0045]
     temperature_k: 330.0
     fuel: 0.0
+probes:                         # where a robot's sensors would sit
+  - name: side                  # a heat-flux sensor 5 cm beside the flame
+    position: [0.05, 0.0, 0.02]
+  - name: plume                 # a thermocouple in the plume, 5 cm above the wick
+    position: [0.0, 0.0, 0.06]

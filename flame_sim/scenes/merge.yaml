@@ -21,3 +21,8 @@ solids:
     size: [0.040, 0.020, 0.006]
     position: [0.0, 0.0, -0.0045]
     temperature_k: 330.0
+probes:                         # where a robot's sensors would sit
+  - name: between               # above the gap between the wicks, where the flames merge
+    position: [0.0, 0.0, 0.03]
+  - name: side
+    position: [0.0, -0.05, 0.02]

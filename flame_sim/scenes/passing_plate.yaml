@@ -27,3 +27,9 @@ solids:
     path:                       # [t, x, y, z]: 0.1 m/s from left to right
       - [1.5, -0.05, 0.0, 0.015]
       - [2.5, 0.05, 0.0, 0.015]
+probes:                         # where a robot's sensors would sit
+  - name: on_plate              # a sensor on the plate's top face, carried through the flame
+    position: [0.0, 0.0, 0.004]   # one spacing above the top face
+    attach_to: plate
+  - name: side
+    position: [0.05, 0.0, 0.02]

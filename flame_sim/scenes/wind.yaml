@@ -23,3 +23,8 @@ solids:
     position: [0.0, 0.0, -0.0045]
     temperature_k: 330.0
     fuel: 0.0
+probes:                         # where a robot's sensors would sit
+  - name: downwind              # 5 cm downwind, at flame height: the bent flame reaches it
+    position: [0.05, 0.0, 0.015]
+  - name: side
+    position: [0.0, -0.05, 0.02]

@@ -1,0 +1,122 @@
+"""Colour camera: the paper's rendering (5.5) from a posed pinhole camera, fast enough to be a
+live camera (numba, no ROS).
+
+As the offline renderer (flame_sim/io/render.py, which is orthographic and fits its view to the
+whole run): only flame particles are drawn, each an emissive sprite with an opaque centre
+(sprites.sprite_profile) whose radius is SPRITE_SCALE particle spacings in the world (so it
+shrinks with distance); colour from the black-body ramp with 3000 K white
+(colors.blackbody_rgb), opacity proportional to temperature (colors.opacity). Sprites add in
+linear light over a black background and are tone mapped 1 - exp(-exposure E), so hot, dense
+cores saturate towards white. Solids are flat dark-grey silhouettes (ray-cast from their
+shapes) that hide the flame behind them, pixel by pixel. Motion blur keeps a fixed share of the
+previous output frame (paper 5.5).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .camera import PinholeCamera, SolidLayer
+from .colors import blackbody_rgb, opacity
+from .sprites import (CORE_FRACTION, DEFAULT_BLUR, DEFAULT_EXPOSURE, SOLID_RGB, SPRITE_SCALE,
+                      linear_to_srgb, srgb_to_linear)
+
+MIN_SPRITE_PX = 0.7       # a far particle still lights the pixel it falls on
+_SRGB_LUT = (linear_to_srgb(np.linspace(0.0, 1.0, 4096)) * 255.0 + 0.5).astype(np.uint8)
+
+
+@njit(cache=True, nogil=True)
+def splat_sprites(p_opt, weights, radius_m, core, f, cx, cy, width, height, hit_t, light):
+    """Add every particle's sprite (weights (n, 3), linear RGB) into light (height*width, 3).
+    p_opt: positions in the optical frame; hit_t: distance to the first solid per pixel."""
+    for j in range(p_opt.shape[0]):
+        x, y, z = p_opt[j, 0], p_opt[j, 1], p_opt[j, 2]
+        if z <= 1e-6:
+            continue
+        r_px = max(f * radius_m / z, MIN_SPRITE_PX)
+        uc = f * x / z + cx
+        vc = f * y / z + cy
+        u0 = max(0, int(math.ceil(uc - r_px)))
+        u1 = min(width - 1, int(math.floor(uc + r_px)))
+        v0 = max(0, int(math.ceil(vc - r_px)))
+        v1 = min(height - 1, int(math.floor(vc + r_px)))
+        dist = math.sqrt(x * x + y * y + z * z)
+        inv = 1.0 / r_px
+        for v in range(v0, v1 + 1):
+            for u in range(u0, u1 + 1):
+                i = v * width + u
+                d = math.hypot(u - uc, v - vc) * inv
+                if d > 1.0 or dist >= hit_t[i]:
+                    continue
+                s = min(max((d - core) / (1.0 - core), 0.0), 1.0)
+                k = (1.0 - s * s) * (1.0 - s * s)
+                light[i, 0] += weights[j, 0] * k
+                light[i, 1] += weights[j, 1] * k
+                light[i, 2] += weights[j, 2] * k
+
+
+@njit(cache=True, nogil=True)
+def finish_frame(light, solid, solid_rgb, exposure, previous, blur, lut, frame, rgb8):
+    """Tone map, put solids under the light, blend with the previous frame (all linear), and
+    encode sRGB through the lookup table; frame (linear) is kept for the next blur."""
+    n_lut = lut.shape[0] - 1
+    for i in range(light.shape[0]):
+        for c in range(3):
+            e = 1.0 - math.exp(-exposure * max(light[i, c], 0.0))
+            if solid[i]:
+                e += solid_rgb[c]
+            e = min(e, 1.0)
+            if blur > 0.0:
+                e = (1.0 - blur) * e + blur * previous[i, c]
+            frame[i, c] = e
+            rgb8[i, c] = lut[int(e * n_lut + 0.5)]
+
+
+class ColourCamera:
+    """rgb8 images of the flame as the paper renders it, from a PinholeCamera."""
+
+    def __init__(self, camera: PinholeCamera, blur: float = DEFAULT_BLUR,
+                 exposure: float = DEFAULT_EXPOSURE):
+        if not 0.0 <= blur < 1.0:
+            raise ValueError(f"colour camera: blur must be in [0, 1), got {blur}")
+        if not 0.0 < exposure <= 100.0:
+            raise ValueError(f"colour camera: exposure must be in (0, 100], got {exposure}")
+        self.blur = float(blur)
+        self.exposure = float(exposure)
+        self._solids = SolidLayer()
+        self.camera = camera
+
+    @property
+    def camera(self) -> PinholeCamera:
+        return self._camera
+
+    @camera.setter
+    def camera(self, camera: PinholeCamera):
+        self._camera = camera
+        self._previous = None   # a new view starts without the old one's blur
+
+    def render(self, flame_x, flame_t, particle_spacing_m, bodies=(),
+               ambient_k: float = 300.0) -> np.ndarray:
+        """uint8 (height, width, 3) sRGB."""
+        cam = self._camera
+        n_px = cam.width * cam.height
+        hit_t, _ = self._solids(cam, bodies)
+        light = np.zeros((n_px, 3))
+        flame_t = np.asarray(flame_t, dtype=float).reshape(-1)
+        if len(flame_t):
+            weights = srgb_to_linear(blackbody_rgb(flame_t)) * opacity(flame_t, ambient_k)[:, None]
+            cx, cy = cam.principal_point
+            splat_sprites(np.ascontiguousarray(cam.to_optical(flame_x)),
+                          np.ascontiguousarray(weights), SPRITE_SCALE * particle_spacing_m,
+                          CORE_FRACTION, cam.focal_px, cx, cy, cam.width, cam.height, hit_t,
+                          light)
+        previous = self._previous
+        blur = self.blur if previous is not None else 0.0
+        frame = np.empty((n_px, 3))
+        rgb8 = np.empty((n_px, 3), np.uint8)
+        finish_frame(light, np.isfinite(hit_t), SOLID_RGB, self.exposure,
+                     previous if previous is not None else frame, blur, _SRGB_LUT, frame, rgb8)
+        self._previous = frame
+        return rgb8.reshape(cam.height, cam.width, 3)
