@@ -25,6 +25,15 @@ Poses and wind (ValueError with the reason on NaN/inf, zero quaternion, unusable
 Time (stamp arguments accept float seconds, int nanoseconds or a builtin_interfaces/Time):
   time_from_seconds(s), time_from_nanoseconds(ns), to_time(stamp), seconds_from_time(t),
   nanoseconds_from_time(t), make_header(frame_id, stamp), clock_from_seconds(s) -> Clock
+Sensors (images row-major, little-endian; Temperature in Celsius, converted from kelvin):
+  image_msg(array, encoding '32FC1' | 'rgb8' | 'mono8', frame_id="", stamp=0.0) -> Image
+  array_from_image(msg) -> (height, width[, 3]) array
+  camera_info_msg(width, height, k, p=None, frame_id="", stamp=0.0) -> CameraInfo
+  camera_info_from_camera(PinholeCamera, frame_id="", stamp=0.0) -> CameraInfo
+  intrinsics_from_camera_info(msg) -> (width, height, K, P)
+  temperature_msg(kelvin, frame_id="", stamp=0.0, variance=0.0) -> Temperature (Celsius)
+  kelvin_from_temperature(msg) -> kelvin; KELVIN_AT_0_CELSIUS
+  heat_flux_msg(flux_w_m2 (3,), frame_id="", stamp=0.0) -> Vector3Stamped
 Diagnostics:
   diagnostics_from_statistics(stats, stamp=0.0, name=..., hardware_id="flame_sim",
                               level=None, message=None, extra=None) -> DiagnosticArray
@@ -39,6 +48,9 @@ from .pointcloud import (FIELD_NAMES, FLAME_DTYPE, POINT_STEP, FlameCloud,
                          flame_from_pointcloud, flame_point_fields, flame_points_array,
                          pack_rgb, pointcloud_from_flame, pointcloud_from_sim,
                          structured_from_pointcloud, unpack_rgb)
+from .sensors import (KELVIN_AT_0_CELSIUS, array_from_image, camera_info_from_camera,
+                      camera_info_msg, heat_flux_msg, image_msg, intrinsics_from_camera_info,
+                      kelvin_from_temperature, temperature_msg)
 from .stamps import (clock_from_seconds, make_header, nanoseconds_from_time, seconds_from_time,
                      time_from_nanoseconds, time_from_seconds, to_time)
 
@@ -49,5 +61,7 @@ __all__ = [
     "flame_from_pointcloud", "flame_point_fields", "flame_points_array", "pack_rgb",
     "pointcloud_from_flame", "pointcloud_from_sim", "structured_from_pointcloud", "unpack_rgb",
     "clock_from_seconds", "make_header", "nanoseconds_from_time", "seconds_from_time",
-    "time_from_nanoseconds", "time_from_seconds", "to_time",
+    "time_from_nanoseconds", "time_from_seconds", "to_time", "KELVIN_AT_0_CELSIUS",
+    "array_from_image", "camera_info_from_camera", "camera_info_msg", "heat_flux_msg",
+    "image_msg", "intrinsics_from_camera_info", "kelvin_from_temperature", "temperature_msg",
 ]
