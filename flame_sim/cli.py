@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     viewer.add_argument("--rerun-spawn", action="store_true", help="stream to a new viewer")
     viewer.add_argument("--rerun-connect", metavar="URL", help="stream to a running viewer")
     run.add_argument("--mcap", metavar="FILE.mcap", help="record the ROS 2 topics to MCAP")
+    run.add_argument("--no-sensors", action="store_true",
+                     help="leave the thermal camera, colour camera and probe topics out of "
+                          "--mcap and --rerun")
     run.add_argument("--render", metavar="FILE.png", help="render the last frame (paper 5.5)")
     run.add_argument("--animation", metavar="FILE.gif",
                      help="with --render: also write an animation of the run")

@@ -42,6 +42,7 @@ import msg_adapters as ma
 from flame_sim.cli import _config_overrides
 from flame_sim.engine.config import DEFAULT_SCENE, SceneError, load_scene
 from flame_sim.engine.model import FIELDS, ParameterError
+from flame_sim.ros.sensor_outputs import SensorOutputs
 
 NODE_NAME = "flame_sim"
 POINTS_TOPIC = "flame/points"
@@ -344,6 +345,7 @@ class FlameSimNode(Node):
         self.publisher = FramePublisher(self, self.frame_id,
                                         bool(self.get_parameter("publish_clock").value),
                                         self.recorder, os.environ.get("FLAME_SIM_LATENCY_LOG"))
+        self.sensors = SensorOutputs(self, self.sim, self.sim_lock, self.recorder)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.kinematic = [s.name for s in self.scene.solids if s.kinematic]
         self._meters = {}
@@ -698,6 +700,7 @@ class FlameSimNode(Node):
         self.mailbox.wake.set()
         self._thread.join(timeout=10.0)
         self.publisher.close()
+        self.sensors.close()
         for name, sink in (("mcap", self.recorder), ("rerun", self.rerun)):
             if sink is None:
                 continue

@@ -8,6 +8,8 @@ mcap. API used by the CLI and the node:
                                           .on_frame(sim) .close() .summary()
   open_sinks(args, sim) -> [sink]         for `flame-sim run`: each has on_frame(sim), close(),
                                           summary(); SIGINT/SIGTERM close them cleanly
+  SensorFeed (sensor_feed.py)             the thermal and colour cameras and the probes, due
+                                          at their rates; one feed serves both sinks of a run
 """
 from __future__ import annotations
 
@@ -61,10 +63,11 @@ class SimMcapSink:
     """`flame-sim run --mcap`: the topics a live subscriber of the node sees, stamped with
     simulation time (log time = header stamp = /clock), so replay runs at real time."""
 
-    def __init__(self, path, sim, frame_id: str = "world"):
+    def __init__(self, path, sim, frame_id: str = "world", sensors=None):
         from .mcap_writer import McapRecorder
         self._warm_up()
         self.frame_id = frame_id
+        self.sensors = sensors      # a SensorFeed, or None: no image and probe topics
         self.recorder = McapRecorder(path, metadata={SCENE_METADATA:
                                                      scene_metadata(sim, frame_id)})
         self._next_diag = 0.0
@@ -94,6 +97,10 @@ class SimMcapSink:
                       ma.pose_stamped(body.position, body.orientation, self.frame_id, stamp_ns),
                       stamp_ns)
         rec.write("/wind", ma.vector3_stamped(sim.wind, self.frame_id, stamp_ns), stamp_ns)
+        if self.sensors is not None:
+            from .sensor_feed import sensor_messages
+            for topic, msg in sensor_messages(self.sensors.frame(sim), self.frame_id):
+                rec.write("/" + topic, msg, stamp_ns)
         if sim.time >= self._next_diag - 1e-9:
             self._next_diag = sim.time + DIAGNOSTICS_PERIOD_S
             stats = frame_statistics(sim)
@@ -109,7 +116,10 @@ class SimMcapSink:
         self.recorder.close()
 
     def summary(self) -> dict:
-        return self.recorder.summary()
+        out = self.recorder.summary()
+        if self.sensors is not None:
+            out.update(self.sensors.summary())
+        return out
 
 
 def _rerun_target(args):
@@ -124,6 +134,11 @@ def open_sinks(args, sim) -> list:
     """The sinks `flame-sim run` asked for (--mcap, --rerun*, --render/--animation); closes the
     ones already open if a later one fails."""
     sinks = []
+    feed = None
+    if not getattr(args, "no_sensors", False) and (getattr(args, "mcap", None)
+                                                   or _rerun_target(args)):
+        from .sensor_feed import SensorFeed
+        feed = SensorFeed.for_sim(sim)
     # handlers first: a signal while the later sinks open (importing rerun takes a while)
     # must still close the file the first one has begun
     signals.install(sinks)
@@ -132,12 +147,12 @@ def open_sinks(args, sim) -> list:
         # leave a file open that no one closes
         if getattr(args, "mcap", None):
             with signals.critical():
-                sinks.append(SimMcapSink(args.mcap, sim))
+                sinks.append(SimMcapSink(args.mcap, sim, sensors=feed))
         target = _rerun_target(args)
         if target:
             from .rerun_sink import RerunSink
             with signals.critical():
-                sinks.append(RerunSink.from_target(target))
+                sinks.append(RerunSink.from_target(target, sensors=feed))
         if getattr(args, "render", None) or getattr(args, "animation", None):
             from flame_sim.io.render import RenderSink
             with signals.critical():

@@ -2,9 +2,13 @@
 
 Entities: world/flame (Points3D, black-body colours, radius half the particle spacing),
 world/solids/<name> (its shape, posed by a Transform3D), world/wind (Arrows3D), stats/<key>
-(Scalars). Timelines sim_time (duration) and step (sequence). A default blueprint puts the 3D
-view beside the plots. The logging methods take plain arrays so that replay can feed them from
-an MCAP recording as well as from a live Simulation.
+(Scalars). With a SensorFeed: world/thermal and world/camera (each a Transform3D of the
+camera's optical frame, its child `image` an rr.Pinhole with the image: kelvin as float32, or
+rgb8), so the frusta sit in the 3D view and the images in 2D views beside it; world/probes
+(Points3D), probes/<name>/temperature_k and heat_flux_w_m2 (Scalars, the magnitude).
+Timelines sim_time (duration) and step (sequence). A default blueprint puts the 3D view beside
+the plots (and the camera images, with sensors). The logging methods take plain arrays so
+that replay can feed them from an MCAP recording as well as from a live Simulation.
 """
 from __future__ import annotations
 
@@ -26,7 +30,9 @@ STATS_KEYS = ("particles", "flame_particles", "flame_height_m", "max_temperature
 _GRPC_PREFIXES = ("rerun://", "rerun+http://", "rerun+https://", "http://", "https://")
 
 
-def default_blueprint() -> rrb.Blueprint:
+def default_blueprint(cameras: bool = False) -> rrb.Blueprint:
+    probe_plot = ([rrb.TimeSeriesView(origin="probes", name="probes (K, W/m^2)")]
+                  if cameras else [])
     plots = rrb.Vertical(
         rrb.TimeSeriesView(origin="stats", name="particles",
                            contents=["stats/particles", "stats/flame_particles"]),
@@ -36,14 +42,22 @@ def default_blueprint() -> rrb.Blueprint:
                            contents=["stats/max_temperature_k"]),
         rrb.TimeSeriesView(origin="stats", name="speed",
                            contents=["stats/step_time_ms", "stats/real_time_factor"]),
+        *probe_plot,
     )
     view = rrb.Spatial3DView(
         origin="world", name="flame", background=[12, 12, 16],
         # from the side and a little above, like the paper's figures
         eye_controls=rrb.EyeControls3D(position=[0.015, -0.08, 0.04],
                                        look_target=[0.0, 0.0, 0.02], eye_up=[0, 0, 1]))
+    if cameras:
+        images = rrb.Vertical(
+            rrb.Spatial2DView(origin="world/thermal/image", name="thermal [K]"),
+            rrb.Spatial2DView(origin="world/camera/image", name="colour camera"))
+        layout = rrb.Horizontal(view, images, plots, column_shares=[3, 2, 2])
+    else:
+        layout = rrb.Horizontal(view, plots, column_shares=[3, 2])
     return rrb.Blueprint(
-        rrb.Horizontal(view, plots, column_shares=[3, 2]),
+        layout,
         rrb.TimePanel(timeline="sim_time", play_state="following"),
         collapse_panels=True)
 
@@ -72,9 +86,11 @@ def _shape_archetype(shape: str, size, color):
 class RerunSink:
     """One Rerun recording stream, to a file, a spawned viewer or a viewer at a gRPC URL."""
 
-    def __init__(self, stream: rr.RecordingStream, target: str):
+    def __init__(self, stream: rr.RecordingStream, target: str, sensors=None):
         self.rec = stream
         self.target = target
+        self.sensors = sensors      # a SensorFeed, or None
+        self._camera_poses = {}
         self.frames = 0
         self.points = 0
         self.closed = False
@@ -89,11 +105,11 @@ class RerunSink:
 
     @classmethod
     def from_target(cls, target: str, application_id: str = "flame_sim",
-                    recording_id: str | None = None) -> "RerunSink":
+                    recording_id: str | None = None, sensors=None) -> "RerunSink":
         """'spawn' (a new viewer), a gRPC URL (rerun+http://host:9876/proxy) or a path.rrd."""
         target = str(target)
         rec = rr.RecordingStream(application_id, recording_id=recording_id)
-        blueprint = default_blueprint()
+        blueprint = default_blueprint(cameras=sensors is not None)
         if target == "spawn":
             _viewer_on_path()
             try:
@@ -110,7 +126,7 @@ class RerunSink:
         else:
             raise ValueError(f"rerun: target must be 'spawn', a gRPC URL or a path ending in "
                              f".rrd, got {target!r}")
-        return cls(rec, target)
+        return cls(rec, target, sensors)
 
     # ------------------------------------------------------------------ plain-array API
     STATS_BATCH = 15   # frames of statistics sent together as columns (one call per key)
@@ -158,9 +174,10 @@ class RerunSink:
         self.rec.log("world/wind", rr.Arrows3D(origins=[self.wind_origin], vectors=[v],
                                                colors=[[80, 160, 255]], radii=0.0008))
 
-    def log_stats(self, stats: dict):
-        """Scalars under stats/<key> at the current time; buffered and sent as columns every
-        STATS_BATCH frames (a log call per key and frame costs more than the rest of it)."""
+    def log_stats(self, stats: dict, count_row: bool = True):
+        """Scalars under stats/<key> (or at <key> itself if it has a '/') at the current time;
+        buffered and sent as columns every STATS_BATCH frames (a log call per key and frame
+        costs more than the rest of it)."""
         t, step = self._time
         for key, value in stats.items():
             try:
@@ -169,6 +186,8 @@ class RerunSink:
                 continue
             if np.isfinite(value):
                 self._stats.setdefault(key, []).append((t, step, value))
+        if not count_row:
+            return
         self._stats_rows += 1
         if self._stats_rows >= self.STATS_BATCH:
             self.flush_stats()
@@ -178,12 +197,45 @@ class RerunSink:
             if not rows:
                 continue
             t, step, value = zip(*rows)
-            self.rec.send_columns(f"stats/{key}",
+            self.rec.send_columns(key if "/" in key else f"stats/{key}",
                                   indexes=[rr.TimeColumn("sim_time", duration=t),
                                            rr.TimeColumn("step", sequence=step)],
                                   columns=rr.Scalars.columns(scalars=value))
             rows.clear()
         self._stats_rows = 0
+
+    def log_camera(self, entity: str, camera, image):
+        """A camera's frustum in the world (posed optical frame + rr.Pinhole) and its image:
+        float32 kelvin or rgb8."""
+        key = (camera.position, camera.orientation_xyzw, camera.width, camera.height,
+               camera.hfov_deg)
+        if self._camera_poses.get(entity) != key:
+            self._camera_poses[entity] = key
+            self.rec.log(entity, rr.Transform3D(
+                translation=camera.position,
+                quaternion=rr.Quaternion(xyzw=camera.optical_orientation_xyzw)))
+            self.rec.log(f"{entity}/image", rr.Pinhole(
+                image_from_camera=camera.K, resolution=[camera.width, camera.height],
+                camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.01))
+        self.rec.log(f"{entity}/image", rr.Image(image))
+
+    def log_probes(self, readings):
+        if not readings:
+            return
+        self.rec.log("world/probes", rr.Points3D(
+            [r.position for r in readings], radii=0.0015, colors=[[90, 220, 90]],
+            labels=[r.name for r in readings]))
+        for r in readings:
+            self.log_stats({f"probes/{r.name}/temperature_k": r.temperature_k,
+                            f"probes/{r.name}/heat_flux_w_m2":
+                                float(np.linalg.norm(r.heat_flux_w_m2))}, count_row=False)
+
+    def log_sensor_frame(self, frame):
+        if frame.thermal is not None:
+            self.log_camera("world/thermal", frame.thermal_camera, frame.thermal)
+        if frame.colour is not None:
+            self.log_camera("world/camera", frame.colour_camera, frame.colour)
+        self.log_probes(frame.probes)
 
     # ------------------------------------------------------------------ Simulation API
     def on_frame(self, sim):
@@ -216,6 +268,8 @@ class RerunSink:
         self._last_wall = (wall, steps)
         stats["dt_ms"] = 1e3 * stats.get("dt_s", 0.0)
         self.log_stats({k: stats[k] for k in STATS_KEYS if k in stats})
+        if self.sensors is not None:
+            self.log_sensor_frame(self.sensors.frame(sim))
 
     def close(self):
         if self.closed:
@@ -236,6 +290,8 @@ class RerunSink:
     def summary(self) -> dict:
         out = {"rerun_target": self.target, "rerun_frames": self.frames,
                "rerun_points": self.points}
+        if self.sensors is not None:
+            out.update(self.sensors.summary())
         if self.error:
             out["rerun_error"] = self.error
         return out
