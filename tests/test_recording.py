@@ -32,6 +32,15 @@ TOPICS = {"/flame/points": "sensor_msgs/msg/PointCloud2",
           "/wind": "geometry_msgs/msg/Vector3Stamped",
           "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
           "/clock": "rosgraph_msgs/msg/Clock"}
+# the sensors, at their own rates (thermal 9 Hz, colour 15 Hz, probes 10 Hz of sim time)
+SENSOR_TOPICS = {"/thermal/image": "sensor_msgs/msg/Image",
+                 "/thermal/camera_info": "sensor_msgs/msg/CameraInfo",
+                 "/camera/image": "sensor_msgs/msg/Image",
+                 "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
+                 "/probes/side/temperature": "sensor_msgs/msg/Temperature",
+                 "/probes/side/heat_flux": "geometry_msgs/msg/Vector3Stamped",
+                 "/probes/plume/temperature": "sensor_msgs/msg/Temperature",
+                 "/probes/plume/heat_flux": "geometry_msgs/msg/Vector3Stamped"}
 STATS = ["particles", "flame_particles", "flame_height_m", "max_temperature_k",
          "step_time_ms", "real_time_factor"]
 
@@ -103,6 +112,15 @@ def comparable(topic, msg):
     if topic == "/diagnostics":
         return stamp, [(s.name, s.message, [(kv.key, kv.value) for kv in s.values])
                        for s in msg.status]
+    if topic.endswith("/image"):
+        return stamp, msg.header.frame_id, msg.encoding, msg.width, msg.height, msg.step, \
+            bytes(msg.data)
+    if topic.endswith("/camera_info"):
+        return stamp, msg.width, msg.height, list(msg.k), list(msg.p), msg.distortion_model
+    if topic.endswith("/temperature"):
+        return stamp, msg.temperature
+    if topic.endswith("/heat_flux"):
+        return stamp, (msg.vector.x, msg.vector.y, msg.vector.z)
     raise AssertionError(topic)
 
 
@@ -114,7 +132,7 @@ def test_mcap_layout_ros2_profile_chunked_indexed_compressed(recorded):
         header, summary = reader.get_header(), reader.get_summary()
     assert header.profile == "ros2"
     assert {c.topic: summary.schemas[c.schema_id].name
-            for c in summary.channels.values()} == TOPICS
+            for c in summary.channels.values()} == {**TOPICS, **SENSOR_TOPICS}
     assert all(c.message_encoding == "cdr" for c in summary.channels.values())
     assert all(s.encoding == "ros2msg" for s in summary.schemas.values())
     # full definitions: the dependencies are in the schema text
@@ -131,7 +149,12 @@ def test_mcap_layout_ros2_profile_chunked_indexed_compressed(recorded):
     assert stats["mcap_messages"] == summary.statistics.message_count
     assert stats["mcap_bytes"] == mcap.stat().st_size
     frames = per_topic["/flame/points"]
-    assert frames >= 15 and all(n == frames for n in per_topic.values())
+    assert frames >= 15 and all(per_topic[t] == frames for t in TOPICS)
+    seconds = (frames - 1) / 30.0
+    for topic, rate in (("/thermal/image", 9.0), ("/camera/image", 15.0),
+                        ("/probes/side/temperature", 10.0)):
+        assert abs(per_topic[topic] - rate * seconds) <= 1.5, (topic, per_topic[topic])
+    assert per_topic["/thermal/camera_info"] == per_topic["/thermal/image"]
 
 
 def test_mcap_decodes_the_same_in_mcap_and_rosbags(recorded):
@@ -279,6 +302,45 @@ def test_rrd_holds_entities_colours_timelines(recorded):
     _, rrd, stats = recorded
     assert_rrd_holds_the_contract(rrd)
     assert stats["rerun_frames"] >= 15
+
+
+def test_recorded_sensor_images_decode_with_their_encodings_and_sizes(recorded):
+    mcap, rrd, stats = recorded
+    msgs = {}
+    for topic, t, _, m in read_rosbags(mcap):
+        msgs.setdefault(topic, []).append((t, m))
+    _, thermal = msgs["/thermal/image"][-1]
+    assert (thermal.encoding, thermal.width, thermal.height, thermal.step) == \
+        ("32FC1", 160, 120, 640)
+    kelvin = np.frombuffer(bytes(thermal.data), "<f4").reshape(120, 160)
+    assert kelvin.min() > 295.0 and kelvin.max() > 600.0   # ambient around, the hot wick seen
+    _, colour = msgs["/camera/image"][-1]
+    assert (colour.encoding, colour.width, colour.height, colour.step) == \
+        ("rgb8", 640, 480, 1920)
+    t_info, info = msgs["/thermal/camera_info"][-1]
+    assert (info.width, info.height) == (160, 120) and info.k[2] == 79.5
+    for t, m in msgs["/probes/plume/temperature"]:
+        assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
+        assert m.header.frame_id == "world" and -10.0 < m.temperature < 2000.0   # Celsius
+    assert stats["sensor_thermal_frames"] == len(msgs["/thermal/image"])
+    # Rerun: the camera frusta in the world and their images, the probes
+    entities = rrd_contents(rrd)[0]
+    for cam in ("thermal", "camera"):
+        assert "Transform3D:translation" in entities[f"/world/{cam}"]
+        cols = entities[f"/world/{cam}/image"]
+        assert "Pinhole:image_from_camera" in cols and "Image:buffer" in cols, cols
+    assert "Points3D:positions" in entities["/world/probes"]
+    assert "Scalars:scalars" in entities["/probes/side/temperature_k"]
+
+
+def test_no_sensors_leaves_the_sensor_topics_out(tmp_path):
+    mcap = tmp_path / "plain.mcap"
+    out = flame_sim_run("--duration", "0.1", "--mcap", str(mcap), "--no-sensors", "--json",
+                        timeout=240)
+    assert out.returncode == 0, out.stderr
+    with open(mcap, "rb") as fh:
+        summary = make_reader(fh).get_summary()
+    assert {c.topic for c in summary.channels.values()} == set(TOPICS)
 
 
 def _start_child(tmp_path, name):
