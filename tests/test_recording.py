@@ -39,8 +39,8 @@ SENSOR_TOPICS = {"/thermal/image": "sensor_msgs/msg/Image",
                  "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
                  "/probes/side/temperature": "sensor_msgs/msg/Temperature",
                  "/probes/side/heat_flux": "geometry_msgs/msg/Vector3Stamped",
-                 "/probes/plume/temperature": "sensor_msgs/msg/Temperature",
-                 "/probes/plume/heat_flux": "geometry_msgs/msg/Vector3Stamped"}
+                 "/probes/tip/temperature": "sensor_msgs/msg/Temperature",
+                 "/probes/tip/heat_flux": "geometry_msgs/msg/Vector3Stamped"}
 STATS = ["particles", "flame_particles", "flame_height_m", "max_temperature_k",
          "step_time_ms", "real_time_factor"]
 
@@ -319,7 +319,7 @@ def test_recorded_sensor_images_decode_with_their_encodings_and_sizes(recorded):
         ("rgb8", 640, 480, 1920)
     t_info, info = msgs["/thermal/camera_info"][-1]
     assert (info.width, info.height) == (160, 120) and info.k[2] == 79.5
-    for t, m in msgs["/probes/plume/temperature"]:
+    for t, m in msgs["/probes/tip/temperature"]:
         assert m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == t
         assert m.header.frame_id == "world" and -10.0 < m.temperature < 2000.0   # Celsius
     assert stats["sensor_thermal_frames"] == len(msgs["/thermal/image"])

@@ -17,7 +17,7 @@ from ros_probe import Probe, domain_id, start_node, stop
 
 TOPICS = {"thermal/image": Image, "thermal/camera_info": CameraInfo, "camera/image": Image,
           "camera/camera_info": CameraInfo, "probes/side/temperature": Temperature,
-          "probes/side/heat_flux": Vector3Stamped, "probes/plume/temperature": Temperature}
+          "probes/side/heat_flux": Vector3Stamped, "probes/tip/temperature": Temperature}
 
 
 class SensorProbe(Probe):

@@ -29,5 +29,5 @@ solids:
 probes:                         # where a robot's sensors would sit
   - name: side                  # half a metre from the burner's axis, at mid-flame height
     position: [0.5, 0.0, 0.1]
-  - name: plume                 # in the plume, 40 cm above the burner
-    position: [0.0, 0.0, 0.4]
+  - name: tip                   # at the flame's tip, 20 cm above the burner
+    position: [0.0, 0.0, 0.2]

@@ -19,5 +19,5 @@ solids:
 probes:                         # where a robot's sensors would sit
   - name: side                  # a heat-flux sensor 5 cm beside the flame
     position: [0.05, 0.0, 0.02]
-  - name: plume                 # a thermocouple in the plume, 5 cm above the wick
-    position: [0.0, 0.0, 0.06]
+  - name: tip                   # a thermocouple at the flame's tip, 3 cm up (the simulated
+    position: [0.0, 0.0, 0.03]  # gas ends about 3.5 cm up: above it the probe reads ambient)

@@ -24,7 +24,7 @@ solids:
     temperature_k: 330.0
     fuel: 0.0
 probes:                         # where a robot's sensors would sit
-  - name: downwind              # 5 cm downwind, at flame height: the bent flame reaches it
-    position: [0.05, 0.0, 0.015]
+  - name: downwind              # 3 cm downwind, low: the bent flame reaches it in the gust
+    position: [0.03, 0.0, 0.01]
   - name: side
     position: [0.0, -0.05, 0.02]

@@ -9,7 +9,8 @@ shrinks with distance); colour from the black-body ramp with 3000 K white
 linear light over a black background and are tone mapped 1 - exp(-exposure E), so hot, dense
 cores saturate towards white. Solids are flat dark-grey silhouettes (ray-cast from their
 shapes) that hide the flame behind them, pixel by pixel. Motion blur keeps a fixed share of the
-previous output frame (paper 5.5).
+previous frame's flame light (paper 5.5); unlike the offline renderer, solids are not blurred
+(a live camera at 15 Hz would leave a moving plate as a row of ghosts).
 """
 from __future__ import annotations
 
@@ -58,20 +59,21 @@ def splat_sprites(p_opt, weights, radius_m, core, f, cx, cy, width, height, hit_
 
 
 @njit(cache=True, nogil=True)
-def finish_frame(light, solid, solid_rgb, exposure, previous, blur, lut, frame, rgb8):
-    """Tone map, put solids under the light, blend with the previous frame (all linear), and
-    encode sRGB through the lookup table; frame (linear) is kept for the next blur."""
+def finish_frame(light, solid, solid_rgb, exposure, previous, blur, lut, glow, rgb8):
+    """Tone map the flame's light, blend it with the previous frame's (motion blur: the
+    flame's, not the solids', which are drawn sharp where they are now), put it over the
+    solids (all linear) and encode sRGB through the lookup table. glow (the blurred flame)
+    is kept for the next frame."""
     n_lut = lut.shape[0] - 1
     for i in range(light.shape[0]):
         for c in range(3):
             e = 1.0 - math.exp(-exposure * max(light[i, c], 0.0))
-            if solid[i]:
-                e += solid_rgb[c]
-            e = min(e, 1.0)
             if blur > 0.0:
                 e = (1.0 - blur) * e + blur * previous[i, c]
-            frame[i, c] = e
-            rgb8[i, c] = lut[int(e * n_lut + 0.5)]
+            glow[i, c] = e
+            if solid[i]:
+                e += solid_rgb[c]
+            rgb8[i, c] = lut[int(min(e, 1.0) * n_lut + 0.5)]
 
 
 class ColourCamera:
@@ -114,9 +116,9 @@ class ColourCamera:
                           light)
         previous = self._previous
         blur = self.blur if previous is not None else 0.0
-        frame = np.empty((n_px, 3))
+        glow = np.empty((n_px, 3))
         rgb8 = np.empty((n_px, 3), np.uint8)
         finish_frame(light, np.isfinite(hit_t), SOLID_RGB, self.exposure,
-                     previous if previous is not None else frame, blur, _SRGB_LUT, frame, rgb8)
-        self._previous = frame
+                     previous if previous is not None else glow, blur, _SRGB_LUT, glow, rgb8)
+        self._previous = glow
         return rgb8.reshape(cam.height, cam.width, 3)

@@ -70,7 +70,7 @@ def default_view(scene, hfov_deg=THERMAL_DEFAULTS.hfov_deg,
                  aspect=THERMAL_DEFAULTS.width / THERMAL_DEFAULTS.height):
     """(eye, target) of a camera that frames the scene's flame from the side (-y), a little
     above. The flame is expected above the burning solids, about twice as tall as they are
-    wide (at least 3 cm: a candle flame); the view holds 1.7 times that height."""
+    wide (at least 3 cm: a candle flame); the view holds 1.4 times that height."""
     ign = scene.parameters.ignition_temperature_k
     burning = [s for s in scene.solids if s.temperature_k > ign and s.fuel > 0] or \
         list(scene.solids)
@@ -81,10 +81,10 @@ def default_view(scene, hfov_deg=THERMAL_DEFAULTS.hfov_deg,
         lo = hi = np.zeros(3)
     half_width = 0.5 * max(hi[0] - lo[0], hi[1] - lo[1])
     flame_h = max(0.03, 4.0 * half_width)
-    target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.3 * flame_h])
+    target = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2] + 0.35 * flame_h])
     tan_h = math.tan(math.radians(hfov_deg) / 2)
     tan_v = tan_h / aspect
-    distance = max(0.85 * flame_h / tan_v, (half_width + 0.02) / tan_h)
+    distance = max(0.7 * flame_h / tan_v, (half_width + 0.02) / tan_h)
     el = math.radians(VIEW_ELEVATION_DEG)
     eye = target + distance * np.array([0.0, -math.cos(el), math.sin(el)])
     return eye, target
