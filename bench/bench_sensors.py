@@ -206,6 +206,7 @@ def main(argv=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     load0 = os.getloadavg()[0]
+    revision = commit()    # before this run writes its own results into the tree
     cost = cost_study(args.quick)
     write_csv(out / "sensors_cost.csv", cost)
     seconds = 5.0 if args.quick else args.node_seconds
@@ -214,7 +215,7 @@ def main(argv=None):
     write_csv(out / "sensors_node.csv", node)
     on = [r for r in node if r["sensors"] == "on"]
     off = [r for r in node if r["sensors"] == "off"]
-    lines = [f"machine: {machine()}; commit {commit()}; load average at start {load0:.2f} "
+    lines = [f"machine: {machine()}; commit {revision}; load average at start {load0:.2f} "
              "(the machine is shared with other jobs)", "", "cost per frame (median):"]
     for r in cost:
         lines.append(f"  {r['study']:9s} {r['sensor']:10s} particles {r['particles']:6d} "
