@@ -4,7 +4,8 @@
 camera-mount subscriptions, and a thread of its own: at each product's rate (wall time) it
 copies a Snapshot of the simulation under the node's lock (a fraction of a millisecond), then
 renders and publishes outside it, so the simulation never waits for a camera and a slow camera
-only lowers its own rate. The compiled renderers release the GIL (nogil).
+only lowers its own rate. The compiled renderers release the GIL (nogil), and the thread runs
+at nice +5 so that on a busy machine the cameras, not the simulation, give way.
 
 Parameters (validated; a bad value is refused with a reason and nothing changes):
   sensors_enabled (bool, fixed for the run), {thermal,camera}_width, _height (px),
@@ -19,6 +20,7 @@ probes/<name>/heat_flux (Vector3Stamped, W/m^2); subscriptions thermal/pose and 
 """
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -47,6 +49,7 @@ POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
 LOCK_TIMEOUT_S = 0.5
+SENSOR_NICENESS = 5
 CAMERAS = {"thermal": THERMAL_DEFAULTS, "camera": COLOUR_DEFAULTS}
 _SUFFIXES = ("width", "height", "fov_deg", "rate_hz", "position", "orientation_xyzw")
 
@@ -256,6 +259,12 @@ class SensorOutputs:
             self.sim_lock.release()
 
     def _loop(self):
+        try:
+            # Linux: a thread's own nice value. When the cores are short, the simulation
+            # thread keeps the real-time factor and the cameras give up frames instead.
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), SENSOR_NICENESS)
+        except (AttributeError, OSError):
+            pass
         while not self._stop.is_set():
             if not self.node._pace.get("ready"):   # the engine is still compiling
                 self._stop.wait(0.05)

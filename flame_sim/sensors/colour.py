@@ -39,18 +39,20 @@ def splat_sprites(p_opt, weights, radius_m, core, f, cx, cy, width, height, hit_
         r_px = max(f * radius_m / z, MIN_SPRITE_PX)
         uc = f * x / z + cx
         vc = f * y / z + cy
-        u0 = max(0, int(math.ceil(uc - r_px)))
-        u1 = min(width - 1, int(math.floor(uc + r_px)))
         v0 = max(0, int(math.ceil(vc - r_px)))
         v1 = min(height - 1, int(math.floor(vc + r_px)))
         dist = math.sqrt(x * x + y * y + z * z)
-        inv = 1.0 / r_px
+        inv2 = 1.0 / (r_px * r_px)
         for v in range(v0, v1 + 1):
+            dv2 = (v - vc) * (v - vc)
+            half = math.sqrt(max(r_px * r_px - dv2, 0.0))   # the disc's span on this row
+            u0 = max(0, int(math.ceil(uc - half)))
+            u1 = min(width - 1, int(math.floor(uc + half)))
             for u in range(u0, u1 + 1):
                 i = v * width + u
-                d = math.hypot(u - uc, v - vc) * inv
-                if d > 1.0 or dist >= hit_t[i]:
+                if dist >= hit_t[i]:
                     continue
+                d = math.sqrt(((u - uc) * (u - uc) + dv2) * inv2)
                 s = min(max((d - core) / (1.0 - core), 0.0), 1.0)
                 k = (1.0 - s * s) * (1.0 - s * s)
                 light[i, 0] += weights[j, 0] * k
@@ -65,7 +67,16 @@ def finish_frame(light, solid, solid_rgb, exposure, previous, blur, lut, glow, r
     solids (all linear) and encode sRGB through the lookup table. glow (the blurred flame)
     is kept for the next frame."""
     n_lut = lut.shape[0] - 1
+    dark = lut[0]
     for i in range(light.shape[0]):
+        if (light[i, 0] == 0.0 and light[i, 1] == 0.0 and light[i, 2] == 0.0
+                and (blur == 0.0 or (previous[i, 0] == 0.0 and previous[i, 1] == 0.0
+                                     and previous[i, 2] == 0.0))):
+            # most of a frame is background: no flame light now or in the blur
+            for c in range(3):
+                glow[i, c] = 0.0
+                rgb8[i, c] = lut[int(solid_rgb[c] * n_lut + 0.5)] if solid[i] else dark
+            continue
         for c in range(3):
             e = 1.0 - math.exp(-exposure * max(light[i, c], 0.0))
             if blur > 0.0:
@@ -98,6 +109,7 @@ class ColourCamera:
     def camera(self, camera: PinholeCamera):
         self._camera = camera
         self._previous = None   # a new view starts without the old one's blur
+        self._buffers = None
 
     def render(self, flame_x, flame_t, particle_spacing_m, bodies=(),
                ambient_k: float = 300.0) -> np.ndarray:
@@ -105,7 +117,10 @@ class ColourCamera:
         cam = self._camera
         n_px = cam.width * cam.height
         hit_t, _ = self._solids(cam, bodies)
-        light = np.zeros((n_px, 3))
+        if self._buffers is None or len(self._buffers[0]) != n_px:
+            self._buffers = (np.zeros((n_px, 3)), np.empty((n_px, 3), np.uint8))
+        light, rgb8 = self._buffers
+        light[:] = 0.0
         flame_t = np.asarray(flame_t, dtype=float).reshape(-1)
         if len(flame_t):
             weights = srgb_to_linear(blackbody_rgb(flame_t)) * opacity(flame_t, ambient_k)[:, None]
@@ -117,8 +132,7 @@ class ColourCamera:
         previous = self._previous
         blur = self.blur if previous is not None else 0.0
         glow = np.empty((n_px, 3))
-        rgb8 = np.empty((n_px, 3), np.uint8)
         finish_frame(light, np.isfinite(hit_t), SOLID_RGB, self.exposure,
                      previous if previous is not None else glow, blur, _SRGB_LUT, glow, rgb8)
         self._previous = glow
-        return rgb8.reshape(cam.height, cam.width, 3)
+        return rgb8.reshape(cam.height, cam.width, 3).copy()
