@@ -55,8 +55,9 @@ def test_broken_yaml_and_unknown_scene(tmp_path):
 
 def test_engine_imports_no_ros_rerun_or_mcap():
     code = ("import sys, flame_sim.engine.simulation, flame_sim.engine.config, flame_sim.cli, "
-            "flame_sim.sensors.colors;"
-            "bad = [m for m in ('rclpy', 'rerun', 'mcap', 'mcap_ros2') if m in sys.modules];"
+            "flame_sim.sensors.colors, flame_sim.sensors.suite;"
+            "bad = [m for m in ('rclpy', 'rerun', 'mcap', 'mcap_ros2', 'sensor_msgs') "
+            "if m in sys.modules];"
             "print(bad); sys.exit(1 if bad else 0)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stdout + out.stderr

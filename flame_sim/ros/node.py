@@ -345,7 +345,7 @@ class FlameSimNode(Node):
         self.publisher = FramePublisher(self, self.frame_id,
                                         bool(self.get_parameter("publish_clock").value),
                                         self.recorder, os.environ.get("FLAME_SIM_LATENCY_LOG"))
-        self.sensors = SensorOutputs(self, self.sim, self.sim_lock, self.recorder)
+        self.sensors = SensorOutputs(self, self.sim, self.recorder)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.kinematic = [s.name for s in self.scene.solids if s.kinematic]
         self._meters = {}
@@ -601,6 +601,7 @@ class FlameSimNode(Node):
         frame = Frame(self._sim_time_ns(), x, t, f, time.monotonic_ns(), poses,
                       self.sim.wind.copy())
         self.publisher.submit(frame)
+        self.sensors.on_frame(self.sim)
         if self.rerun is not None:
             try:
                 self.rerun.on_frame(self.sim)

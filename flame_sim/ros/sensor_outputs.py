@@ -1,11 +1,14 @@
 """The node's sensors: thermal camera, colour camera and probes (topics of DESIGN.md).
 
-`SensorOutputs(node, sim, sim_lock, recorder)` owns the publishers, the parameters and the
-camera-mount subscriptions, and a thread of its own: at each product's rate (wall time) it
-copies a Snapshot of the simulation under the node's lock (a fraction of a millisecond), then
-renders and publishes outside it, so the simulation never waits for a camera and a slow camera
-only lowers its own rate. The compiled renderers release the GIL (nogil), and the thread runs
-at nice +5 so that on a busy machine the cameras, not the simulation, give way.
+`SensorOutputs(node, sim, recorder)` owns the publishers, the parameters and the
+camera-mount subscriptions, and a thread of its own. The simulation thread calls
+`on_frame(sim)` with each finished frame (it holds the engine then): when a product is due (at
+its rate, in wall time, on the grid of the node's frames, so at most publish_rate_hz) it
+copies a Snapshot (a fraction of a millisecond) and hands it over, newest first; the sensor
+thread renders and publishes it. The simulation never waits for a camera and never for a lock
+the sensor thread holds, and a slow camera only lowers its own rate. The compiled renderers
+release the GIL (nogil), and the thread runs at nice +5 so that on a busy machine the
+cameras, not the simulation, give way.
 
 Parameters (validated; a bad value is refused with a reason and nothing changes):
   sensors_enabled (bool, fixed for the run), {thermal,camera}_width, _height (px),
@@ -48,7 +51,6 @@ SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=2,
 POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                       reliability=ReliabilityPolicy.BEST_EFFORT,
                       durability=DurabilityPolicy.VOLATILE)
-LOCK_TIMEOUT_S = 0.5
 SENSOR_NICENESS = 5
 CAMERAS = {"thermal": THERMAL_DEFAULTS, "camera": COLOUR_DEFAULTS}
 _SUFFIXES = ("width", "height", "fov_deg", "rate_hz", "position", "orientation_xyzw")
@@ -83,18 +85,18 @@ def parse_probe_entry(text: str) -> Probe:
 class SensorOutputs:
     """Sensors of a FlameSimNode (see the module docstring)."""
 
-    def __init__(self, node, sim, sim_lock, recorder=None):
+    def __init__(self, node, sim, recorder=None):
         self.node = node
         self.sim = sim
-        self.sim_lock = sim_lock
         self.recorder = recorder
         self._declare()
         self.enabled = bool(node.get_parameter("sensors_enabled").value)
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._wake = threading.Event()
+        self._handed = None          # (Snapshot, [due products]) from the simulation thread
         self.published = {"thermal": 0, "colour": 0, "probes": 0}
-        self.failed_snapshots = 0
+        self.dropped = 0             # snapshots replaced before the sensor thread took them
         self._thread = None
         if not self.enabled:
             return
@@ -249,14 +251,21 @@ class SensorOutputs:
         self._wake.set()
 
     # ------------------------------------------------------------- the sensor thread
-    def _snapshot(self):
-        if not self.sim_lock.acquire(timeout=LOCK_TIMEOUT_S):
-            self.failed_snapshots += 1
-            return None
-        try:
-            return Snapshot.of(self.sim)
-        finally:
-            self.sim_lock.release()
+    def on_frame(self, sim):
+        """Simulation thread, with each finished frame: hand over a snapshot if a product is
+        due."""
+        if not self.enabled:
+            return
+        with self._lock:
+            due = self.schedule.due(time.monotonic())
+            if not due:
+                return
+            snap = Snapshot.of(sim)
+            if self._handed is not None:   # not taken yet: keep what it was due for as well
+                self.dropped += 1
+                due = list(dict.fromkeys(self._handed[1] + due))
+            self._handed = (snap, due)
+        self._wake.set()
 
     def _loop(self):
         try:
@@ -266,30 +275,22 @@ class SensorOutputs:
         except (AttributeError, OSError):
             pass
         while not self._stop.is_set():
-            if not self.node._pace.get("ready"):   # the engine is still compiling
-                self._stop.wait(0.05)
-                continue
-            now = time.monotonic()
-            with self._lock:
-                due = self.schedule.due(now)
-            if due:
-                try:
-                    self._produce(due)
-                except Exception as exc:   # a sensor failure must not end the node
-                    self.node.throttle.warn(f"sensors:{type(exc).__name__}",
-                                            f"sensors: a frame failed: {exc!r}")
-            periods = self.schedule.periods.values()
-            self._wake.wait(min(0.02, min(periods) / 4))
+            self._wake.wait(0.5)
             self._wake.clear()
+            with self._lock:
+                handed, self._handed = self._handed, None
+            if handed is None:
+                continue
+            try:
+                self._produce(*handed)
+            except Exception as exc:   # a sensor failure must not end the node
+                self.node.throttle.warn(f"sensors:{type(exc).__name__}",
+                                        f"sensors: a frame failed: {exc!r}")
 
-    def _produce(self, due):
-        snap = self._snapshot()
-        if snap is None:
-            return
+    def _produce(self, snap, due):
         with self._lock:
             cams = (self.feed.suite.thermal.camera, self.feed.suite.colour.camera)
-            # a paused simulation gives no new frame (its stamps would repeat) unless the
-            # camera moved
+            # a frame of a paused simulation repeats its stamp: render it once per camera pose
             due = [d for d in due if self._last_time.get(d) != (snap.time_s, cams)]
             frame = self.feed.compute(snap, due, round(snap.time_s * 1e9))
         for d in due:

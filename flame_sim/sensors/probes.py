@@ -18,7 +18,8 @@ Radiative heat flux at x from the hot gas, optically thin (no self-absorption: v
 kappa times the flame's width is small, about 0.1 for a candle at the thermal camera's
 kappa = 5 /m). Particle j is a grey volume V_j = m / rho_j that emits, net of what it absorbs
 from the ambient surroundings, P_j = 4 kappa sigma (T_j^4 - T_amb^4) V_j isotropically
-(Modest 2013, eq. 10.54, the emission term of an optically thin medium). The flux vector is
+(the emission term of the radiative transfer equation, optically thin limit; Modest 2013,
+ch. 10). The flux vector is
 
     q(x) = sum_j P_j / (4 pi) (x - x_j) / max(|x - x_j|, a_j)^3,   a_j = (3 V_j / (4 pi))^(1/3),
 

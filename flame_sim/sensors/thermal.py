@@ -1,11 +1,11 @@
 """Thermal camera: grey-gas emission and absorption along each pixel's ray (numba, no ROS).
 
-Radiative transfer along a ray (Modest, *Radiative Heat Transfer*, 3rd ed. 2013, eq. 10.19,
-non-scattering grey medium): dI/ds = kappa (B(T) - I). The SPH gas is a sum of kernel
-"blobs": particle j holds the volume V_j = m / rho_j spread by W, so along a ray it adds the
-optical depth tau_j = kappa V_j Wcol(b_j), with b_j the ray's distance from x_j and Wcol the
-line integral of the poly6 kernel through it (closed form below). Blobs are composited front to
-back in depth order, each at its own temperature (the standard splatting of SPH volume
+Radiative transfer along a ray (Modest, *Radiative Heat Transfer*, 3rd ed. 2013, ch. 10: the
+transfer equation of a non-scattering grey medium): dI/ds = kappa (B(T) - I). The SPH gas is a
+sum of kernel "blobs": particle j holds the volume V_j = m / rho_j spread by W, so along a ray
+it adds the optical depth tau_j = kappa V_j Wcol(b_j), with b_j the ray's distance from x_j and
+Wcol the line integral of the poly6 kernel through it (closed form below). Blobs are composited
+front to back in depth order, each at its own temperature (the standard splatting of SPH volume
 renderers, e.g. SPLASH, Price 2007):
 
     I = sum_j B(T_j) (1 - e^-tau_j) prod_{k in front of j} e^-tau_k  +  I_back prod_all e^-tau,
@@ -17,10 +17,10 @@ microbolometer cores such as a FLIR Lepton see), or the total radiance sigma T^4
 
 Absorption coefficient (grey, the same for every simulated gas particle): DEFAULT_KAPPA_PER_M =
 5 /m. A candle's gas is CO2 and H2O products plus soot. Planck-mean coefficients of the
-products of a stoichiometric hydrocarbon flame at 1 atm and 1500-1800 K are about 1-3 /m
+products of a stoichiometric hydrocarbon flame at 1 atm and 1500-1800 K are about 2-3 /m
 (RADCAL-based fits of the TNF workshop's radiation model, Barlow et al. 2001, Combust.
 Flame 127: 2102), and soot at a volume fraction f_v adds kappa_P = 3.72 C0 f_v T / C2
-(Modest 2013, eq. 11.116, C0 about 7, C2 = 1.4388e-2 m K): 2-3 /m at the f_v ~ 1e-6 of a
+(Modest 2013, ch. 11 on soot, C0 about 7, C2 = 1.4388e-2 m K): 2-3 /m at the f_v ~ 1e-6 of a
 candle's luminous zone. A centimetre-wide candle flame then has tau ~ 0.05-0.1: optically
 thin, which is why thermal cameras read a candle flame hundreds of kelvin below its gas
 temperature.
