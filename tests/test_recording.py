@@ -37,6 +37,8 @@ SENSOR_TOPICS = {"/thermal/image": "sensor_msgs/msg/Image",
                  "/thermal/camera_info": "sensor_msgs/msg/CameraInfo",
                  "/camera/image": "sensor_msgs/msg/Image",
                  "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
+                 "/thermal/pose": "geometry_msgs/msg/PoseStamped",
+                 "/camera/pose": "geometry_msgs/msg/PoseStamped",
                  "/probes/side/temperature": "sensor_msgs/msg/Temperature",
                  "/probes/side/heat_flux": "geometry_msgs/msg/Vector3Stamped",
                  "/probes/tip/temperature": "sensor_msgs/msg/Temperature",
@@ -154,7 +156,8 @@ def test_mcap_layout_ros2_profile_chunked_indexed_compressed(recorded):
     for topic, rate in (("/thermal/image", 9.0), ("/camera/image", 15.0),
                         ("/probes/side/temperature", 10.0)):
         assert abs(per_topic[topic] - rate * seconds) <= 1.5, (topic, per_topic[topic])
-    assert per_topic["/thermal/camera_info"] == per_topic["/thermal/image"]
+    assert per_topic["/thermal/camera_info"] == per_topic["/thermal/image"] == \
+        per_topic["/thermal/pose"]
 
 
 def test_mcap_decodes_the_same_in_mcap_and_rosbags(recorded):
@@ -331,6 +334,18 @@ def test_recorded_sensor_images_decode_with_their_encodings_and_sizes(recorded):
         assert "Pinhole:image_from_camera" in cols and "Image:buffer" in cols, cols
     assert "Points3D:positions" in entities["/world/probes"]
     assert "Scalars:scalars" in entities["/probes/side/temperature_k"]
+
+
+def test_replay_into_rerun_draws_the_recorded_cameras(recorded, tmp_path):
+    from flame_sim.io.replay import Recording, to_rerun
+    mcap, _, stats = recorded
+    rrd = tmp_path / "replayed.rrd"
+    to_rerun(Recording(str(mcap)), str(rrd))
+    entities = rrd_contents(rrd)[0]
+    for cam in ("thermal", "camera"):
+        assert "Transform3D:translation" in entities[f"/world/{cam}"]
+        assert {"Pinhole:image_from_camera", "Image:buffer"} <= entities[f"/world/{cam}/image"]
+    assert "Scalars:scalars" in entities["/probes/tip/temperature_k"]
 
 
 def test_no_sensors_leaves_the_sensor_topics_out(tmp_path):

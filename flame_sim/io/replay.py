@@ -239,7 +239,9 @@ def to_rerun(recording: Recording, target: str) -> dict:
     for cid, c in recording.channels.items():
         if _drawn(c.topic):
             classes[cid] = message_class(recording.type_name(c))
-    sink = RerunSink.from_target(target)
+    cameras = {}    # camera -> its latest recorded mount and intrinsics
+    sink = RerunSink.from_target(target, cameras=any(_CAMERA.search(c.topic)
+                                                     for c in recording.channels.values()))
     sink.log_scene(solids)
     step = 0
     frames = 0
@@ -248,10 +250,12 @@ def to_rerun(recording: Recording, target: str) -> dict:
         batch, batch_time = [], None
         for channel, message in _with_sentinel(recording.messages()):
             if channel is None or message.log_time != batch_time:
-                for ch, msg in sorted(batch, key=lambda cm: cm[0].topic != "/diagnostics"):
+                # images after the mount and intrinsics of the same stamp
+                for ch, msg in sorted(batch, key=lambda cm: (cm[0].topic != "/diagnostics",
+                                                             cm[0].topic.endswith("/image"))):
                     step, frames = _log_one(sink, ch, deserialize_message(msg.data,
                                                                           classes[ch.id]),
-                                            msg.log_time, step, frames, spacing, ma)
+                                            msg.log_time, step, frames, spacing, ma, cameras)
                 if channel is None:
                     break
                 batch, batch_time = [], message.log_time
@@ -263,11 +267,32 @@ def to_rerun(recording: Recording, target: str) -> dict:
 
 
 _SOLID_POSE = re.compile(r"/solids/([^/]+)/pose$")   # under any namespace
+_CAMERA = re.compile(r"/(thermal|camera)/(pose|camera_info|image)$")
+_PROBE_TEMPERATURE = re.compile(r"/probes/([^/]+)/temperature$")
 
 
 def _drawn(topic: str) -> bool:
     return (topic.endswith("flame/points") or topic == "/diagnostics" or topic.endswith("wind")
-            or _SOLID_POSE.search(topic) is not None)
+            or _SOLID_POSE.search(topic) is not None or _CAMERA.search(topic) is not None
+            or _PROBE_TEMPERATURE.search(topic) is not None)
+
+
+def _log_camera_message(sink, cameras, which, kind, msg, ma):
+    """Mounts and CameraInfo are kept; an image is drawn with the latest of both (a frustum
+    needs them), as RerunSink.log_camera draws a live one."""
+    import math
+
+    from flame_sim.sensors.camera import PinholeCamera
+    state = cameras.setdefault(which, {})
+    if kind == "pose":
+        state["pose"] = ma.pose_from_msg(msg)
+    elif kind == "camera_info":
+        state["info"] = ma.intrinsics_from_camera_info(msg)
+    elif "pose" in state and "info" in state:
+        width, height, k, _ = state["info"]
+        hfov = math.degrees(2.0 * math.atan(0.5 * width / k[0, 0]))
+        camera = PinholeCamera(width, height, hfov, *state["pose"])
+        sink.log_camera(f"world/{which}", camera, ma.array_from_image(msg))
 
 
 def _with_sentinel(items):
@@ -275,7 +300,7 @@ def _with_sentinel(items):
     yield None, None
 
 
-def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
+def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma, cameras):
     topic = channel.topic
     sink.set_time(log_time / 1e9, step)
     if topic.endswith("flame/points"):
@@ -289,6 +314,12 @@ def _log_one(sink, channel, msg, log_time, step, frames, spacing, ma):
     elif _SOLID_POSE.search(topic):
         position, quaternion = ma.pose_from_msg(msg)
         sink.log_solid_pose(_SOLID_POSE.search(topic).group(1), position, quaternion)
+    elif _CAMERA.search(topic):
+        _log_camera_message(sink, cameras, *_CAMERA.search(topic).groups(), msg, ma)
+    elif _PROBE_TEMPERATURE.search(topic):
+        name = _PROBE_TEMPERATURE.search(topic).group(1)
+        sink.log_stats({f"probes/{name}/temperature_k": ma.kelvin_from_temperature(msg)},
+                       count_row=False)
     elif topic.endswith("wind") and hasattr(msg, "vector"):
         sink.log_wind([msg.vector.x, msg.vector.y, msg.vector.z])
     elif topic == "/diagnostics":

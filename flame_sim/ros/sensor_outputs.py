@@ -299,7 +299,8 @@ class SensorOutputs:
                                    self.node.get_parameter("thermal_frame_id").value,
                                    self.node.get_parameter("camera_frame_id").value)
         for topic, msg in messages:
-            self.pubs[topic].publish(msg)
+            if topic in self.pubs:      # the mounts are recorded, not published (inputs)
+                self.pubs[topic].publish(msg)
             if self.recorder is not None:
                 self.recorder.write(self.node.resolve_topic_name(topic), msg, frame.stamp_ns)
         for d in due:

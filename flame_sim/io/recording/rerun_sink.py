@@ -105,11 +105,15 @@ class RerunSink:
 
     @classmethod
     def from_target(cls, target: str, application_id: str = "flame_sim",
-                    recording_id: str | None = None, sensors=None) -> "RerunSink":
-        """'spawn' (a new viewer), a gRPC URL (rerun+http://host:9876/proxy) or a path.rrd."""
+                    recording_id: str | None = None, sensors=None,
+                    cameras: bool | None = None) -> "RerunSink":
+        """'spawn' (a new viewer), a gRPC URL (rerun+http://host:9876/proxy) or a path.rrd.
+        sensors: a SensorFeed to log with each frame; cameras: lay the camera images out
+        (default: when there is a SensorFeed)."""
         target = str(target)
         rec = rr.RecordingStream(application_id, recording_id=recording_id)
-        blueprint = default_blueprint(cameras=sensors is not None)
+        blueprint = default_blueprint(cameras=sensors is not None if cameras is None
+                                      else bool(cameras))
         if target == "spawn":
             _viewer_on_path()
             try:

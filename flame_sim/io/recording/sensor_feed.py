@@ -6,7 +6,10 @@ and the ROS messages they make (topic names of DESIGN.md).
     for topic, msg in sensor_messages(frame, "world"): ...
 
 Images carry their camera's optical frame (`thermal_optical_frame`, `camera_optical_frame`:
-z forward, x right, y down); probe temperatures and heat fluxes the world frame.
+z forward, x right, y down); probe temperatures and heat fluxes the world frame. With each
+image goes the camera's mount, as the PoseStamped a robot would send on `thermal/pose` or
+`camera/pose` (the camera body in the world frame), so a replay knows where each image was
+taken.
 """
 from __future__ import annotations
 
@@ -19,6 +22,8 @@ THERMAL_IMAGE = "thermal/image"
 THERMAL_INFO = "thermal/camera_info"
 CAMERA_IMAGE = "camera/image"
 CAMERA_INFO = "camera/camera_info"
+THERMAL_POSE = "thermal/pose"
+CAMERA_POSE = "camera/pose"
 THERMAL_FRAME_ID = "thermal_optical_frame"
 CAMERA_FRAME_ID = "camera_optical_frame"
 
@@ -97,10 +102,16 @@ def sensor_messages(frame: SensorFrame, world_frame_id: str = "world",
     stamp = frame.stamp_ns
     out = []
     if frame.thermal is not None:
+        cam = frame.thermal_camera
+        out.append((THERMAL_POSE, ma.pose_stamped(cam.position, cam.orientation_xyzw,
+                                                  world_frame_id, stamp)))
         out.append((THERMAL_IMAGE, ma.image_msg(frame.thermal, "32FC1", thermal_frame_id, stamp)))
         out.append((THERMAL_INFO, ma.camera_info_from_camera(frame.thermal_camera,
                                                              thermal_frame_id, stamp)))
     if frame.colour is not None:
+        cam = frame.colour_camera
+        out.append((CAMERA_POSE, ma.pose_stamped(cam.position, cam.orientation_xyzw,
+                                                 world_frame_id, stamp)))
         out.append((CAMERA_IMAGE, ma.image_msg(frame.colour, "rgb8", camera_frame_id, stamp)))
         out.append((CAMERA_INFO, ma.camera_info_from_camera(frame.colour_camera,
                                                             camera_frame_id, stamp)))
