@@ -29,6 +29,15 @@ Solids as shapes (visualization_msgs/MarkerArray, one CUBE/SPHERE/CYLINDER per s
   solid_markers(solids, frame_id="", stamp=0.0, namespace="solids") -> MarkerArray
       solids: (name, shape, size, position, quaternion xyzw, rgba 0..1)
   shape_marker_type_and_scale(shape, size) -> (Marker type, Vector3 full extents)
+Sensors (images row-major, little-endian; Temperature in Celsius, converted from kelvin):
+  image_msg(array, encoding '32FC1' | 'rgb8' | 'mono8', frame_id="", stamp=0.0) -> Image
+  array_from_image(msg) -> (height, width[, 3]) array
+  camera_info_msg(width, height, k, p=None, frame_id="", stamp=0.0) -> CameraInfo
+  camera_info_from_camera(PinholeCamera, frame_id="", stamp=0.0) -> CameraInfo
+  intrinsics_from_camera_info(msg) -> (width, height, K, P)
+  temperature_msg(kelvin, frame_id="", stamp=0.0, variance=0.0) -> Temperature (Celsius)
+  kelvin_from_temperature(msg) -> kelvin; KELVIN_AT_0_CELSIUS
+  heat_flux_msg(flux_w_m2 (3,), frame_id="", stamp=0.0) -> Vector3Stamped
 Diagnostics:
   diagnostics_from_statistics(stats, stamp=0.0, name=..., hardware_id="flame_sim",
                               level=None, message=None, extra=None) -> DiagnosticArray
@@ -44,6 +53,9 @@ from .pointcloud import (FIELD_NAMES, FLAME_DTYPE, POINT_STEP, FlameCloud,
                          flame_from_pointcloud, flame_point_fields, flame_points_array,
                          pack_rgb, pointcloud_from_flame, pointcloud_from_sim,
                          structured_from_pointcloud, unpack_rgb)
+from .sensors import (KELVIN_AT_0_CELSIUS, array_from_image, camera_info_from_camera,
+                      camera_info_msg, heat_flux_msg, image_msg, intrinsics_from_camera_info,
+                      kelvin_from_temperature, temperature_msg)
 from .stamps import (clock_from_seconds, make_header, nanoseconds_from_time, seconds_from_time,
                      time_from_nanoseconds, time_from_seconds, to_time)
 
@@ -55,5 +67,7 @@ __all__ = [
     "pointcloud_from_flame", "pointcloud_from_sim", "structured_from_pointcloud", "unpack_rgb",
     "clock_from_seconds", "make_header", "nanoseconds_from_time", "seconds_from_time",
     "time_from_nanoseconds", "time_from_seconds", "to_time", "solid_markers",
-    "shape_marker_type_and_scale",
+    "shape_marker_type_and_scale", "KELVIN_AT_0_CELSIUS",
+    "array_from_image", "camera_info_from_camera", "camera_info_msg", "heat_flux_msg",
+    "image_msg", "intrinsics_from_camera_info", "kelvin_from_temperature", "temperature_msg",
 ]

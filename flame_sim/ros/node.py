@@ -37,6 +37,7 @@ from flame_sim.ros.outputs import (POINTS_QOS, POINTS_TOPIC, Frame, FramePublish
 from flame_sim.ros.pacing import Control, SimulationLoop
 from flame_sim.ros.recorders import RerunFrames, open_mcap, open_rerun
 from flame_sim.ros.status import Diagnostics
+from flame_sim.ros.sensor_outputs import SensorOutputs
 
 __all__ = ["FlameSimNode", "Frame", "FramePublisher", "POINTS_QOS", "POINTS_TOPIC", "main"]
 
@@ -74,9 +75,15 @@ class FlameSimNode(Node):
                                   recording=self.recorder is not None)
         self.publisher = FramePublisher(self, outputs, self.frame_id, self.recorder,
                                         os.environ.get("FLAME_SIM_LATENCY_LOG"))
+        self.throttle = self.inputs.throttle
+        self.sensors = SensorOutputs(self, self.sim, self.recorder)
+        rerun_frames = RerunFrames(self.rerun, self.get_logger())
+
+        def on_frame(sim):  # with each finished frame, engine held
+            rerun_frames(sim)
+            self.sensors.on_frame(sim)
         self.loop = SimulationLoop(self.sim, self.sim_lock, self.inputs, self.clock,
-                                   self.publisher, self.control, self.get_logger(),
-                                   RerunFrames(self.rerun, self.get_logger()))
+                                   self.publisher, self.control, self.get_logger(), on_frame)
         self.conflicts = ClockConflicts(self, self.publisher.output(SimulationClock),
                                         self.inputs.throttle)
         self.diagnostics = Diagnostics(self, self.loop, self.publisher, self.control,
@@ -160,6 +167,7 @@ class FlameSimNode(Node):
         self.control.poke()
         stopped = self.loop.join(timeout=10.0)
         self.publisher.close()
+        self.sensors.close()
         for name, sink in (("mcap", self.recorder), ("rerun", self.rerun)):
             if sink is None:
                 continue

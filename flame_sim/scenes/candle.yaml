@@ -17,3 +17,8 @@ solids:
     position: [0.0, 0.0, -0.0045]
     temperature_k: 330.0
     fuel: 0.0
+probes:                         # where a robot's sensors would sit
+  - name: side                  # a heat-flux sensor 5 cm beside the flame
+    position: [0.05, 0.0, 0.02]
+  - name: tip                   # a thermocouple at the flame's tip, 3 cm up (the simulated
+    position: [0.0, 0.0, 0.03]  # gas ends about 3.5 cm up: above it the probe reads ambient)

@@ -24,3 +24,8 @@ solids:
     position: [0.0, 0.0, -0.0045]
     temperature_k: 330.0
     fuel: 0.0
+probes:                         # where a robot's sensors would sit
+  - name: downwind              # 3 cm downwind, low: the bent flame reaches it in the gust
+    position: [0.03, 0.0, 0.01]
+  - name: side
+    position: [0.0, -0.05, 0.02]
