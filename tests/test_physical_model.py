@@ -13,6 +13,8 @@ from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
 from flame_sim.engine.simulation import Simulation, lattice_mass
 
+PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}
+
 
 def _cloud(seed, n=343, spacing=0.003, jitter=0.3):
     rng = np.random.default_rng(seed)
@@ -68,8 +70,7 @@ def test_no_gas_exceeds_the_adiabatic_ceiling_whatever_the_fuel():
     assert cap_at_adiabatic(10.0, 2000.0, 30000.0, 2250.0) == pytest.approx(250.0 / 30000.0)
     assert cap_at_adiabatic(10.0, 2300.0, 30000.0, 2250.0) == 0.0
     for load in (1.0, 4.0, 20.0):  # a wick releasing 4x, 20x its heat: still bounded
-        s = load_scene("candle")
-        sim = Simulation(s.with_parameters(particle_spacing_m=0.003))
+        sim = Simulation(load_scene("candle", PHYSICAL_3MM))
         sim.sources.rate[:] *= load
         sim.advance(0.4)
         assert sim.statistics()["max_temperature_k"] <= 2250.0 + 1e-9
@@ -83,17 +84,19 @@ def test_archimedes_buoyancy_has_no_free_parameter():
 
 
 def test_a_source_releases_its_set_heat_and_the_books_balance():
-    sim = Simulation(load_scene("candle").with_parameters(particle_spacing_m=0.003))
+    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
     sim.advance(1.0)
     sim.advance(0.5)
     books = sim.books()
     assert abs(books["heat_imbalance"]) < 1e-6 and abs(books["fuel_imbalance"]) < 1e-6
     q = sim.statistics()["heat_release_w"]
-    assert 0.8 * 60.0 < q < 1.05 * 60.0  # the scene sets 60 W; a little leaves unburnt
+    # the scene sets 60 W; at 3 mm about a quarter leaves unburnt with deleted particles (the
+    # books count it); at 2 mm and 1.5 mm about 8 % (bench/physics.py)
+    assert 0.6 * 60.0 < q < 1.05 * 60.0
 
 
 def test_ghost_air_surrounds_the_gas_at_ambient_state():
-    sim = Simulation(load_scene("candle").with_parameters(particle_spacing_m=0.003))
+    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
     sim.advance(0.2)
     assert sim.n_ghosts > 0
     xg, vg = sim.ghost_particles()

@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .model import FIELDS, MODEL_DEFAULTS, MODELS, ModelParameters, ParameterError, coerce
+from .model import (DEFAULT_MODEL, FIELDS, MODEL_DEFAULTS, MODELS, ModelParameters,
+                    ParameterError, coerce)
 from .safe_yaml import YamlRefused, load_yaml_file
 from .solids import SHAPES
 
@@ -247,7 +248,7 @@ def _parameters(data, overrides) -> ModelParameters:
     (`paper_parameters` or `physical_parameters`: a calibration that only suits one model),
     then the overrides (CLI --config, node parameters)."""
     common = _parameter_block(data, "parameters")
-    model = overrides.get("model", common.get("model", "physical"))
+    model = overrides.get("model", common.get("model", DEFAULT_MODEL))
     if model not in MODEL_DEFAULTS:
         raise SceneError(f"parameters.model: must be one of {list(MODELS)}, got {model!r}")
     params = {**MODEL_DEFAULTS[model], **common, **_parameter_block(data, f"{model}_parameters"),

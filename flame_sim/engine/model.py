@@ -28,13 +28,13 @@ MODELS = ("physical", "paper")
 
 @dataclass(frozen=True)
 class ModelParameters:
-    """Every coefficient of MODEL.md, in SI. Defaults are the physical model's candle
-    calibration (README); `for_model('paper')` gives the paper model's (MODEL_DEFAULTS)."""
+    """Every coefficient of MODEL.md, in SI. Defaults are the paper model's candle calibration
+    (README); `for_model('physical')` gives the physical model's (MODEL_DEFAULTS)."""
 
     # --- which model (engine/models/): fixed for a run ---
-    model: str = _p("physical", "", "'physical' (conservative, heat release as input, ghost "
-                    "air; the default) or 'paper' (the paper's model as published)",
-                    choices=MODELS, runtime=False)
+    model: str = _p("paper", "", "'paper' (the paper's model as published; the default) or "
+                    "'physical' (conservative, heat release as input, bounded temperature, "
+                    "ghost air)", choices=MODELS, runtime=False)
     # --- resolution (fixed for a run: changing it needs a reset) ---
     particle_spacing_m: float = _p(0.003, "m", "particle spacing d (one particle diameter)",
                                    1e-4, 1.0, runtime=False)
@@ -48,7 +48,7 @@ class ModelParameters:
     sound_speed_m_s: float = _p(4.0, "m/s", "numerical sound speed c; stiffness k = c^2",
                                 0.05, 1000.0)
     kinematic_viscosity_m2_s: float = _p(5e-4, "m^2/s", "viscosity nu = mu / rho_0", 0.0, 10.0)
-    clamp_negative_pressure: bool = _p(False, "", "p = max(0, k (rho - rho_0)) against tensile "
+    clamp_negative_pressure: bool = _p(True, "", "p = max(0, k (rho - rho_0)) against tensile "
                                        "clumping at a free surface (the paper model's; the "
                                        "physical model's ghost air leaves no free surface)")
     # --- flame extension (MODEL.md 2, paper 4.3-4.7) ---
@@ -56,9 +56,9 @@ class ModelParameters:
                                       1.0, 2000.0)
     ignition_temperature_k: float = _p(600.0, "K", "flame particle test: T > T_ignite",
                                        1.0, 1e5)
-    min_flame_fuel: float = _p(0.005, "1", "flame particle test: F > F_min (paper model 0.05; "
-                               "the physical model's fuel burns where it meets air, so less "
-                               "of it is left to show)", 0.0, 1e3)
+    min_flame_fuel: float = _p(0.05, "1", "flame particle test: F > F_min (physical model "
+                               "0.005: its fuel burns where it meets air, so less of it is "
+                               "left to show)", 0.0, 1e3)
     buoyancy_k_buo: float = _p(0.012, "m/s^2/K", "k_buo: buoyant acceleration per kelvin "
                                "above T_amb (paper 4.4, read as an acceleration)", 0.0, 10.0)
     heat_diffusivity_k_h: float = _p(3.0e-4, "m^2/s", "k_h of heat diffusion (paper 4.5)",
@@ -71,8 +71,9 @@ class ModelParameters:
     laplacian: str = _p("mueller", "", "Laplacian of the diffusions: 'mueller' (the paper's "
                         "viscosity-kernel Laplacian) or 'brookshaw' (Brookshaw 1985)",
                         choices=LAPLACIANS)
-    gas_heat_capacity_j_kg_k: float = _p(1350.0, "J/(kg K)", "c_p of the flame gas: the heat "
-                                         "books and Q (paper model: Q only)", 1.0, 1e5)
+    gas_heat_capacity_j_kg_k: float = _p(1200.0, "J/(kg K)", "c_p of the flame gas: the heat "
+                                         "books and Q (physical model: 1350, the mean c_p of "
+                                         "the products up to 2,300 K)", 1.0, 1e5)
     # --- the physical model (engine/models/physical.py) ---
     gravity_m_s2: float = _p(9.81, "m/s^2", "g of Archimedes buoyancy g (1 - T_amb/T)",
                              0.0, 100.0)
@@ -119,7 +120,7 @@ class ModelParameters:
         return self.particle_spacing_m * self.smoothing_ratio
 
     @classmethod
-    def for_model(cls, model: str = "physical", **values) -> "ModelParameters":
+    def for_model(cls, model: str = "paper", **values) -> "ModelParameters":
         """The defaults of `model` (MODEL_DEFAULTS over the field defaults), then `values`."""
         if model not in MODEL_DEFAULTS:
             raise ParameterError(f"model: must be one of {list(MODELS)}, got {model!r}")
@@ -139,12 +140,13 @@ class ModelParameters:
 FIELDS = {f.name: f for f in dataclasses.fields(ModelParameters)}
 
 # Per-model defaults over the field defaults: the paper model keeps the first version's
-# calibration (its numbers unchanged), the physical model is the dataclass's own.
+# calibration (its numbers unchanged; the dataclass's own), the physical model differs here.
 MODEL_DEFAULTS = {
-    "physical": {},
-    "paper": {"clamp_negative_pressure": True, "gas_heat_capacity_j_kg_k": 1200.0,
-              "min_flame_fuel": 0.05},
+    "paper": {},
+    "physical": {"clamp_negative_pressure": False, "gas_heat_capacity_j_kg_k": 1350.0,
+                 "min_flame_fuel": 0.005},
 }
+DEFAULT_MODEL = "paper"
 
 
 def check_value(name: str, value):
