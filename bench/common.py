@@ -14,6 +14,8 @@ import numpy as np
 
 from flame_sim.engine.config import SCENE_NAMES, load_scene, parse_scene
 from flame_sim.engine.simulation import Simulation
+from provenance import figure_footer, png_metadata
+from stats import observed_order, pareto_mask  # noqa: F401 (the studies import them from here)
 
 # Flame terms off: what is left is plain WCSPH (pressure, viscosity, the neighbour search).
 PLAIN = dict(buoyancy_k_buo=0.0, reaction_rate_k_rs=0.0, heat_diffusivity_k_h=0.0,
@@ -91,42 +93,28 @@ def pyplot():
     return plt
 
 
-def save_figure(fig, path: Path) -> Path:
-    """Lay out, write (110 dpi) and close a study's figure; returns its path."""
+def save_figure(fig, path: Path, quick: bool | None = None) -> Path:
+    """Lay out, stamp with the engine commit (footer and PNG text), write (110 dpi) and close a
+    study's figure; returns its path."""
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    figure_footer(fig, quick)
+    fig.savefig(path, dpi=110, metadata=png_metadata())
     pyplot().close(fig)
     return path
 
 
-def observed_order(h, err):
-    """Least-squares slope of log(err) against log(h)."""
-    h = np.asarray(h, float)
-    err = np.asarray(err, float)
-    ok = (err > 0) & np.isfinite(err)
-    if ok.sum() < 2:
-        return float("nan")
-    return float(np.polyfit(np.log(h[ok]), np.log(err[ok]), 1)[0])
-
-
-def pareto_mask(cost, error):
-    """True where no other point is at least as cheap and at least as accurate (and better in
-    one of them)."""
-    cost = np.asarray(cost, float)
-    error = np.asarray(error, float)
-    keep = np.ones(len(cost), bool)
-    for i in range(len(cost)):
-        better = (cost <= cost[i]) & (error <= error[i]) & ((cost < cost[i]) | (error < error[i]))
-        keep[i] = not better.any()
-    return keep
-
-
-def cli(run, description: str):
-    """The `python bench/<study>.py [--out DIR] [--quick]` entry of each script."""
+def cli(run, description: str, families=None):
+    """The `python bench/<study>.py [--out DIR] [--quick] [--family F ...]` entry of each
+    script (--family only where the study takes `families`)."""
     import argparse
-    ap = argparse.ArgumentParser(description=description)
+    ap = argparse.ArgumentParser(description=description,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--quick", action="store_true", help="tiny sizes, for a smoke test")
+    if families:
+        ap.add_argument("--family", action="append", choices=families,
+                        help="only these scene families (repeatable; default all)")
     a = ap.parse_args()
-    for f in run(Path(a.out), a.quick):
+    kwargs = {"families": a.family} if families and a.family else {}
+    for f in run(Path(a.out), a.quick, **kwargs):
         print(f)

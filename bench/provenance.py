@@ -1,0 +1,143 @@
+"""Where a result came from: the engine commit it ran on and the parameters it ran with.
+
+Every study ends with `stamp(...)`, which writes `<out>/<study>.meta.json` beside its CSVs and
+PNGs: the engine commit (the last commit touching flame_sim/engine, and whether that tree had
+uncommitted changes), the study's settings, each scene's ModelParameters, quick or full, the
+machine and the time. The PNGs also carry the commit in a footer and in their PNG text.
+`bench/stale.py` compares these stamps with the engine as it is now.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import subprocess
+from functools import lru_cache
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+ENGINE_DIR = "flame_sim/engine"
+META_SUFFIX = ".meta.json"
+
+
+def _git(*args) -> str:
+    try:
+        return subprocess.run(["git", *args], cwd=REPO, capture_output=True, text=True,
+                              timeout=20, check=True).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return ""
+
+
+@lru_cache(maxsize=1)
+def engine_commit() -> dict:
+    """{'commit': full hash or 'unknown', 'short': 7 chars, 'dirty': bool} of flame_sim/engine
+    (cached: a process runs on one engine)."""
+    return _engine_commit_now()
+
+
+def _engine_commit_now() -> dict:
+    commit = _git("log", "-1", "--format=%H", "--", ENGINE_DIR) or "unknown"
+    # only files git tracks or would track; numba caches and __pycache__ are ignored
+    dirty = bool(_git("status", "--porcelain", "--", ENGINE_DIR))
+    return {"commit": commit, "short": commit[:7], "dirty": dirty}
+
+
+def engine_label(info: dict | None = None) -> str:
+    info = info or engine_commit()
+    return info["short"] + ("+dirty" if info.get("dirty") else "")
+
+
+def study_commit(study: str) -> str:
+    """The last commit touching the study's script or the shared bench helpers."""
+    return _git("log", "-1", "--format=%H", "--", f"bench/{study}.py", "bench/common.py",
+                "bench/stats.py", "bench/observe.py") or "unknown"
+
+
+def machine() -> str:
+    return f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}"
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "item"):  # numpy scalars
+        return value.item()
+    if isinstance(value, (str, int, float, bool)) or value is None:
+        return value
+    return repr(value)
+
+
+def scene_parameters(names) -> dict:
+    from flame_sim.engine.config import load_scene
+    return {name: load_scene(name).parameters.as_dict() for name in names}
+
+
+def stamp(out, study: str, files, quick: bool, settings: dict | None = None,
+          scenes=()) -> list:
+    """Write <out>/<study>.meta.json naming `files`; returns files plus the meta's path.
+
+    Files that an earlier run of the same study listed but this run did not write are
+    removed, so no orphan of an older version of the study is left looking current."""
+    out = Path(out)
+    names = [Path(f).name for f in files]
+    meta_path = out / f"{study}{META_SUFFIX}"
+    if meta_path.exists():
+        try:
+            old = json.loads(meta_path.read_text()).get("files", [])
+        except (OSError, ValueError):
+            old = []
+        for name in old:
+            if name not in names and (out / name).is_file():
+                (out / name).unlink()
+    info = engine_commit()
+    meta = {
+        "study": study,
+        "engine_commit": info["commit"],
+        "engine_dirty": info["dirty"],
+        "study_commit": study_commit(study),
+        "quick": bool(quick),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "machine": machine(),
+        "settings": _jsonable(settings or {}),
+        "parameters": _jsonable(scene_parameters(scenes)),
+        "files": names,
+    }
+    meta_path.write_text(json.dumps(meta, indent=1) + "\n")
+    return [Path(f) for f in files] + [meta_path]
+
+
+def read_stamps(results_dir) -> dict:
+    """{file name: its study's meta dict} for every file some meta under results_dir names."""
+    stamps = {}
+    for meta_path in sorted(Path(results_dir).glob(f"*{META_SUFFIX}")):
+        try:
+            meta = json.loads(meta_path.read_text())
+        except (OSError, ValueError):
+            continue
+        for name in meta.get("files", []):
+            stamps[name] = meta
+    return stamps
+
+
+def results_files(results_dir) -> list:
+    """Every results file (not a meta, not hidden) under results_dir, sorted."""
+    return sorted(p for p in Path(results_dir).iterdir()
+                  if p.is_file() and not p.name.startswith(".")
+                  and not p.name.endswith(META_SUFFIX))
+
+
+def figure_footer(fig, quick: bool | None = None):
+    """The engine commit in small print at the bottom right of a figure."""
+    text = f"engine {engine_label()}"
+    if quick:
+        text += "  (--quick: smoke-test sizes, not a result)"
+    fig.text(0.995, 0.003, text, ha="right", va="bottom", fontsize=6, color="0.4")
+
+
+def png_metadata() -> dict:
+    info = engine_commit()
+    return {"Software": "flame_sim bench",
+            "Comment": f"engine_commit={info['commit']} engine_dirty={info['dirty']}"}
