@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
 from common import save_figure, cli, observed_order, pyplot, simulation, write_csv  # noqa: E402
 from flame_sim.engine.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
 from flame_sim.engine.kernels import kernel_coefficients  # noqa: E402
@@ -289,7 +290,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_title("compression of a resting column")
     ax[2].legend(fontsize=7)
     files.append(save_figure(fig, out / "accuracy.png"))
-    return files
+    return stamp(out, "accuracy", files, quick)
 
 
 if __name__ == "__main__":

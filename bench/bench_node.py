@@ -32,6 +32,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 import msg_adapters as ma  # noqa: E402
+sys.path.insert(0, str(REPO / "bench"))
+from provenance import stamp as stamp_results  # noqa: E402
 
 
 def percentile(values, q):
@@ -327,6 +329,9 @@ def main(argv=None):
     ]
     (out / "node_summary.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
+    stamp_results(out, "bench_node", [out / n for n in ("node_build.csv", "node_latency.csv",
+                                                        "node_rtf.csv", "node_summary.txt")],
+                  args.quick, {"repeats": reps, "duration_s": dur}, scenes=["candle"])
     return 0
 
 

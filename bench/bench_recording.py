@@ -27,6 +27,8 @@ os.environ.setdefault("RERUN_ANALYTICS", "0")
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+sys.path.insert(0, str(REPO / "bench"))
+from provenance import stamp  # noqa: E402
 from flame_sim.engine.config import DEFAULT_SCENE, load_scene  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
 
@@ -164,6 +166,9 @@ def main(argv=None) -> int:
     with open(out / "recording_summary.json", "w") as fh:
         json.dump(summary, fh, indent=2)
     print(json.dumps(summary, indent=2))
+    stamp(out, "bench_recording", [out / "recording.csv", out / "recording_summary.json"],
+          False, {"duration_s": duration, "repeats": a.repeats, "configs": CONFIGS},
+          scenes=[DEFAULT_SCENE])
     return 0 if summary["pass"] else 1
 
 

@@ -10,7 +10,6 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
 
 from flame_sim.engine.config import SCENE_NAMES, load_scene, parse_scene
 from flame_sim.engine.simulation import Simulation

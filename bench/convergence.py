@@ -212,8 +212,8 @@ def run(out: Path, quick: bool = False, families=None):
     settings = {"families": {k: dataclasses.asdict(v) for k, v in chosen.items()},
                 "observables": OBSERVABLES, "visible_fraction": VISIBLE_FRACTION,
                 "gci_safety_factor": 1.25}
-    return stamp(out, "convergence", files, quick, settings, scenes=[f.scene for f in
-                                                                       chosen.values()])
+    scenes = [f.scene for f in chosen.values()]
+    return stamp(out, "convergence", files, quick, settings, scenes=scenes)
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
 from common import save_figure, available_scenes, cli, pyplot, write_csv  # noqa: E402
 from flame_sim.engine.config import parse_scene, scene_path  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
@@ -167,7 +168,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_title("features not used")
     ax[2].tick_params(axis="y", labelsize=7)
     files.append(save_figure(fig, out / "economy.png"))
-    return files
+    return stamp(out, "economy", files, quick)
 
 
 if __name__ == "__main__":

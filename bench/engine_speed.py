@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
 from common import (PLAIN, available_scenes, block_scene, cli, machine, pyplot,  # noqa: E402
                     save_figure, simulation, timed_steps, write_csv)
 from flame_sim.engine.config import load_scene  # noqa: E402
@@ -213,7 +214,7 @@ def run(out: Path, quick: bool = False):
     ax[2].set_xlabel("real-time factor")
     ax[2].set_title("scenes and the paper's counts")
     files.append(save_figure(fig, out / "engine_speed.png"))
-    return files
+    return stamp(out, "engine_speed", files, quick)
 
 
 if __name__ == "__main__":

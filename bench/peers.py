@@ -27,6 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
 from common import save_figure, cli, pyplot, simulation, write_csv  # noqa: E402
 
 PEER_PIN = "pysplishsplash==2.19.0"
@@ -186,7 +187,7 @@ def run(out: Path, quick: bool = False):
     ax.set_title("dam-break block, side by side")
     ax.legend()
     files.append(save_figure(fig, out / "peers.png"))
-    return files
+    return stamp(out, "peers", files, quick)
 
 
 if __name__ == "__main__":

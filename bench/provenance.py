@@ -71,7 +71,12 @@ def _jsonable(value):
 
 
 def scene_parameters(names) -> dict:
+    """Each named scene's ModelParameters; with no scene, the defaults the study started from
+    (its own overrides are in its settings and CSV rows)."""
     from flame_sim.engine.config import load_scene
+    from flame_sim.engine.model import ModelParameters
+    if not names:
+        return {"defaults": ModelParameters().as_dict()}
     return {name: load_scene(name).parameters.as_dict() for name in names}
 
 

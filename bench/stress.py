@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
 from common import cli, write_csv  # noqa: E402
 from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
@@ -152,7 +153,7 @@ def run(out: Path, quick: bool = False):
             row = case() if case is not budget_hit else case(long_s=120.0)
         rows.append(row)
         print(row, flush=True)
-    return [write_csv(out / "stress.csv", rows)]
+    return stamp(out, "stress", [write_csv(out / "stress.csv", rows)], quick)
 
 
 if __name__ == "__main__":

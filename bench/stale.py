@@ -1,0 +1,122 @@
+"""Which results were made on an older engine than the current one.
+
+Prints one `stale: <file> (<commit>)` line per results file under bench/results whose stamp
+(the <study>.meta.json beside it, written by bench/provenance.py) names another engine commit
+than the last commit touching flame_sim/engine, or an engine tree with uncommitted changes;
+`(unstamped)` where no stamp names the file. Always exits 0: it informs, it does not fail.
+`--all` also prints `current: <file> (<commit>)` lines (with `, quick` for smoke-test runs).
+
+`--mark-legacy` stamps files that predate stamping: each gets the engine commit that was
+current when the file was last committed (inferred from git history, marked "inferred").
+
+Run: python bench/stale.py [--all] [--results DIR] [--mark-legacy]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import (META_SUFFIX, REPO, _git, engine_commit, read_stamps,  # noqa: E402
+                        results_files)
+
+# which script wrote a legacy file, by the start of its name
+LEGACY_PREFIXES = {"accuracy": "accuracy", "economy": "economy", "engine_speed": "engine_speed",
+                   "node_": "bench_node", "recording": "bench_recording", "pareto": "pareto",
+                   "peers": "peers", "physics": "physics", "stability": "stability",
+                   "stress": "stress"}
+
+
+# the engine's files before they moved into flame_sim/engine (commit f9d51e0)
+OLD_ENGINE_PATHS = [f"flame_sim/{m}.py" for m in (
+    "_numba_cache", "combustion", "config", "kernels", "model", "neighbors", "particles",
+    "resampling", "simulation", "solids", "sph", "threads")]
+
+
+def label(meta: dict) -> str:
+    commit = meta.get("engine_commit") or "unknown"
+    return commit[:7] + ("+dirty" if meta.get("engine_dirty") else "")
+
+
+def report(results_dir, show_all=False) -> list:
+    now = engine_commit()
+    stamps = read_stamps(results_dir)
+    lines = []
+    for path in results_files(results_dir):
+        rel = _display(path)
+        meta = stamps.get(path.name)
+        if meta is None:
+            lines.append(f"stale: {rel} (unstamped)")
+            continue
+        current = (meta.get("engine_commit") == now["commit"] and not meta.get("engine_dirty")
+                   and not now["dirty"])
+        if not current:
+            lines.append(f"stale: {rel} ({label(meta)})")
+        elif show_all:
+            lines.append(f"current: {rel} ({label(meta)}{', quick' if meta.get('quick') else ''})")
+    return lines
+
+
+def _display(path: Path) -> str:
+    try:
+        return str(path.resolve().relative_to(REPO))
+    except ValueError:
+        return str(path)
+
+
+def mark_legacy(results_dir) -> list:
+    """Stamp every unstamped file with the engine commit of its last commit; returns the metas
+    written (one per study, merged into an existing one of that study)."""
+    results_dir = Path(results_dir)
+    stamps = read_stamps(results_dir)
+    by_study = {}
+    for path in results_files(results_dir):
+        if path.name in stamps:
+            continue
+        study = next((s for p, s in LEGACY_PREFIXES.items() if path.name.startswith(p)),
+                     "legacy")
+        by_study.setdefault(study, []).append(path)
+    written = []
+    for study, paths in by_study.items():
+        meta_path = results_dir / f"{study}{META_SUFFIX}"
+        # one commit per study: the engine as of the newest of its files' last commits
+        file_commits = [_git("log", "-1", "--format=%H", "--", str(p)) for p in paths]
+        newest = max((c for c in file_commits if c),
+                     key=lambda c: int(_git("show", "-s", "--format=%ct", c) or 0), default="")
+        engine = _git("log", "-1", "--format=%H", newest, "--", "flame_sim/engine",
+                      *OLD_ENGINE_PATHS) if newest else ""
+        meta = {"study": study, "engine_commit": engine or "unknown", "engine_dirty": False,
+                "inferred": True, "quick": False,
+                "note": "made before results were stamped; engine commit inferred from the "
+                        f"commit that last changed these files ({newest[:7] or 'none'})",
+                "files": sorted(p.name for p in paths)}
+        if meta_path.exists():
+            old = json.loads(meta_path.read_text())
+            meta["files"] = sorted(set(old.get("files", [])) | set(meta["files"]))
+        meta_path.write_text(json.dumps(meta, indent=1) + "\n")
+        written.append(meta_path)
+    return written
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--results", default=str(Path(__file__).resolve().parent / "results"))
+    ap.add_argument("--all", action="store_true", help="also list the current results")
+    ap.add_argument("--mark-legacy", action="store_true",
+                    help="stamp files that predate stamping (engine commit from git history)")
+    a = ap.parse_args(argv)
+    if a.mark_legacy:
+        for p in mark_legacy(a.results):
+            print(f"marked: {_display(p)}")
+    now = engine_commit()
+    print(f"# engine now: {now['short']}{'+dirty' if now['dirty'] else ''}", file=sys.stderr)
+    for line in report(a.results, a.all):
+        print(line)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
