@@ -1,126 +1,160 @@
-"""Speed against accuracy per scene family (issue 5): one point per setting (resolution, dt
-safety factor, CFL number, stiffness, float32, Laplacian), changed one at a time from the
-defaults; cost is wall seconds per simulated second, error is the mean relative error of four
-time-averaged flame observables (height, peak temperature, flame volume, mean rise speed of the
-flame gas) against a converged reference run of the same scene (spacing x 0.6, dt safety 0.5,
-float64). The Pareto front is marked and the default highlighted.
+"""Speed against accuracy, methods side by side (issue 12): per scene family, each method of
+METHODS runs at each spacing of the family's ladder (its finest grid left to the convergence
+study); cost is wall seconds per simulated second of the sampled window (compiled loop, one
+core), error the mean over Q, visible height and visible width of |value - extrapolated| /
+|extrapolated|, the extrapolated value being the convergence study's Richardson value for the
+default method (bench/convergence.py; read from its results when they were made on this
+engine, run here otherwise). One chart per family: a curve per method across resolutions,
+real time (cost 1) marked, the default highlighted, the Pareto front of all points drawn.
 
-Run: python bench/pareto.py [--quick]   (or: flame-sim bench pareto)
+Full run: about 15-25 minutes on one core (10 methods x 3 spacings x 3 families, plus the
+convergence ladders if their results are not current); --quick: the candle at 3 and 2.6 mm,
+three methods, a short window (under a minute after compilation).
+
+Run: python bench/pareto.py [--quick] [--family burner]   (or: flame-sim bench pareto)
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import save_figure, cli, pareto_mask, pyplot, write_csv  # noqa: E402
-from flame_sim.engine.config import load_scene  # noqa: E402
-from flame_sim.engine.simulation import Simulation  # noqa: E402
+from common import cli, pyplot, save_figure, write_csv  # noqa: E402
+import convergence  # noqa: E402
+from observe import FAMILIES, QUICK_FAMILY, run_window, unknown_parameters  # noqa: E402
+from provenance import stamp  # noqa: E402
+import stats  # noqa: E402
 
-OBSERVABLES = ("flame_height_m", "peak_temperature_k", "flame_volume_m3", "rise_speed_m_s")
-
-
-def observe(sim: Simulation) -> dict:
-    x, T, _ = sim.flame_particles()
-    n = sim.n
-    flame = sim.flame_mask()
-    vz = sim.fields.v[:n, 2][flame]
-    return {"flame_height_m": sim.flame_height_m(),
-            "peak_temperature_k": float(T.max()) if len(T) else 0.0,
-            "flame_volume_m3": len(T) * sim.params.particle_spacing_m ** 3,
-            "rise_speed_m_s": float(vz.mean()) if len(vz) else 0.0}
-
-
-def measure(scene_name, overrides, settle_s, duration_s):
-    sim = Simulation(load_scene(scene_name, overrides=overrides or None))
-    sim.step()  # compiled code loaded; not counted
-    sim.advance(settle_s - sim.time)
-    samples = []
-    counts = []
-    w0 = sim.loop_wall_s
-    while sim.time < duration_s - 1e-9:
-        sim.advance(min(1.0 / 30.0, duration_s - sim.time))
-        samples.append(observe(sim))
-        counts.append(sim.n)
-    wall = sim.loop_wall_s - w0
-    mean = {k: float(np.mean([s[k] for s in samples])) for k in OBSERVABLES}
-    return {**mean, "wall_per_sim_s": wall / (duration_s - settle_s),
-            "mean_particles": float(np.mean(counts)), "steps": sim.steps,
-            "finite": sim.statistics()["finite"]}
+# A method is a name and the ModelParameters overrides that make it; adding one is one line.
+# A method whose keys the current engine does not know is skipped with a note ('model' is the
+# lead's coming paper/physical switch).
+METHODS = {
+    "default": {},
+    "paper model": {"model": "paper"},
+    "physical model": {"model": "physical"},
+    "brookshaw Laplacian": {"laplacian": "brookshaw"},
+    "no pressure clamp": {"clamp_negative_pressure": False},
+    "float32": {"precision": "float32"},
+    "cfl 0.3": {"cfl_number": 0.3},
+    "cfl 0.8": {"cfl_number": 0.8},
+    "dt_safety 2": {"dt_safety": 2.0},
+    "resample every 10 steps": {"resample_interval_steps": 10},
+}
+QUICK_METHODS = ("default", "cfl 0.8", "paper model")
+OBSERVABLES = convergence.OBSERVABLES
 
 
-def settings(base):
-    s = base.particle_spacing_m
-    return [
-        ("default", {}),
-        ("spacing x1.33", {"particle_spacing_m": round(s * 1.33, 6)}),
-        ("spacing x0.75", {"particle_spacing_m": round(s * 0.75, 6)}),
-        ("dt_safety 0.5", {"dt_safety": 0.5}),
-        ("dt_safety 1.5", {"dt_safety": 1.5}),
-        ("cfl 0.2", {"cfl_number": 0.2}),
-        ("cfl 0.7", {"cfl_number": 0.7}),
-        ("sound speed x0.5", {"sound_speed_m_s": base.sound_speed_m_s * 0.5}),
-        ("sound speed x2", {"sound_speed_m_s": base.sound_speed_m_s * 2.0}),
-        ("float32", {"precision": "float32"}),
-        ("brookshaw", {"laplacian": "brookshaw"}),
-        ("float32 + spacing x1.33", {"precision": "float32",
-                                     "particle_spacing_m": round(s * 1.33, 6)}),
-    ]
+def family_ladder(family, quick):
+    """Every grid but the convergence study's finest (the costliest; the reference is its
+    extrapolation)."""
+    ladder = sorted(family.ladder_m, reverse=True)
+    return ladder[:2] if quick else ladder[:-1]
 
 
-FAMILIES = {"candle": (1.0, 2.5), "merge": (1.0, 2.5), "burner": (1.5, 4.0)}
+def reference(out, name, family, quick):
+    ref = convergence.load_reference(out, name, quick)
+    if ref is not None:
+        print(f"[pareto] {name}: reference from {out}/{convergence.REFERENCE_FILE}", flush=True)
+        return ref, "convergence results"
+    print(f"[pareto] {name}: no current convergence results; running its ladder", flush=True)
+    _, refs, _, _, _ = convergence.study_family(family)
+    return {r["observable"]: r["f_ext"] for r in refs}, "convergence ladder run here"
 
 
-def run(out: Path, quick: bool = False):
+def measure(family, method, over, d, ref):
+    r = run_window(family, {**over, "particle_spacing_m": d})
+    s = r["series"]
+    row = {"family": family.scene, "method": method, "spacing_m": d,
+           "cost_wall_per_sim_s": r["cost_wall_per_sim_s"], "mean_dt_s": r["mean_dt_s"],
+           "finite": r["finite"], "budget_hits": r["budget_hits"],
+           "mean_flame_particles": float(np.mean(s["flame_particles"]))}
+    errs = []
+    for key in OBSERVABLES:
+        mean, se, _ = stats.block_bootstrap(s[key])
+        e = stats.relative_error(float(mean), ref[key])
+        row[key] = float(mean)
+        row[f"{key}_se"] = float(se)
+        row[f"err_{key}"] = e
+        errs.append(e)
+    row["error"] = float(np.mean(errs))
+    return row
+
+
+def run(out: Path, quick: bool = False, families=None):
     out = Path(out)
-    rows = []
-    families = {"candle": (0.05, 0.1)} if quick else FAMILIES
-    for family, (settle, duration) in families.items():
-        base = load_scene(family).parameters
-        ref_over = {"particle_spacing_m": round(base.particle_spacing_m * 0.6, 6),
-                    "dt_safety": 0.5, "max_particles": 200000}
-        if quick:
-            ref_over["particle_spacing_m"] = round(base.particle_spacing_m * 0.8, 6)
-        ref = measure(family, ref_over, settle, duration)
-        rows.append({"family": family, "setting": "reference", **ref, "error": 0.0})
-        print(rows[-1], flush=True)
-        chosen = settings(base)[:3] if quick else settings(base)
-        for label, over in chosen:
-            m = measure(family, over, settle, duration)
-            errs = [abs(m[k] - ref[k]) / max(abs(ref[k]), 1e-12) for k in OBSERVABLES]
-            rows.append({"family": family, "setting": label, **m, "error": float(np.mean(errs)),
-                         **{f"err_{k}": e for k, e in zip(OBSERVABLES, errs)}})
-            print(rows[-1], flush=True)
+    chosen = {"candle": QUICK_FAMILY} if quick else {
+        k: v for k, v in FAMILIES.items() if families is None or k in families}
+    methods = {k: METHODS[k] for k in QUICK_METHODS} if quick else METHODS
+    rows, skipped, ref_source = [], [], {}
+    for name, fam in chosen.items():
+        ref, ref_source[name] = reference(out, name, fam, quick)
+        for method, over in methods.items():
+            unknown = unknown_parameters(over)
+            if unknown:
+                if name == next(iter(chosen)):
+                    print(f"[pareto] skipped {method!r}: the engine has no parameter "
+                          f"{', '.join(unknown)}", flush=True)
+                    skipped.append({"method": method, "unknown": unknown})
+                continue
+            for d in family_ladder(fam, quick):
+                rows.append(measure(fam, method, over, d, ref))
+                print(f"[pareto] {name} {method} {d * 1e3:.3g} mm: cost "
+                      f"{rows[-1]['cost_wall_per_sim_s']:.3g}, error {rows[-1]['error']:.3g}",
+                      flush=True)
+        for key in OBSERVABLES:
+            rows.append({"family": name, "method": "reference (extrapolated)",
+                         "spacing_m": 0.0, key: ref[key]})
+    front_rows = [r for r in rows if "error" in r]
+    mask = np.zeros(len(front_rows), bool)
+    for name in chosen:
+        idx = [i for i, r in enumerate(front_rows) if r["family"] == name]
+        m = stats.pareto_mask([front_rows[i]["cost_wall_per_sim_s"] for i in idx],
+                              [front_rows[i]["error"] for i in idx])
+        mask[idx] = m
+    for r, on in zip(front_rows, mask):
+        r["pareto_front"] = bool(on)
     files = [write_csv(out / "pareto.csv", rows)]
+    for name in chosen:
+        files.append(plot_family(name, [r for r in front_rows if r["family"] == name],
+                                 out / f"pareto_{name}.png", quick))
+    settings = {"families": {k: dataclasses.asdict(v) for k, v in chosen.items()},
+                "methods": methods, "skipped": skipped, "reference": ref_source,
+                "error": "mean of |x - x_ext| / |x_ext| over " + ", ".join(OBSERVABLES)}
+    return stamp(out, "pareto", files, quick, settings,
+                 scenes=[f.scene for f in chosen.values()])
 
+
+def plot_family(name, rows, path, quick):
     plt = pyplot()
-    fams = list(families)
-    fig, axes = plt.subplots(1, len(fams), figsize=(5.5 * len(fams), 4.5), squeeze=False)
-    for ax, fam in zip(axes[0], fams):
-        r = [x for x in rows if x["family"] == fam and x["setting"] != "reference"]
-        cost = np.array([x["wall_per_sim_s"] for x in r])
-        err = np.array([x["error"] for x in r])
-        front = pareto_mask(cost, err)
-        ax.scatter(cost, err, color="C0")
-        order = np.argsort(cost[front])
-        ax.plot(cost[front][order], err[front][order], "C1-", label="Pareto front")
-        for x, c, e in zip(r, cost, err):
-            ax.annotate(x["setting"], (c, e), fontsize=7, xytext=(3, 3),
-                        textcoords="offset points")
-            if x["setting"] == "default":
-                ax.scatter([c], [e], s=200, facecolors="none", edgecolors="C3", lw=2,
-                           label="default")
-        ax.axvline(1.0, color="k", ls=":", lw=0.8, label="real time")
-        ax.set_xscale("log")
-        ax.set_xlabel("wall s per simulated s (2 cores)")
-        ax.set_ylabel("mean relative error vs reference")
-        ax.set_title(f"{fam}")
-        ax.legend(fontsize=7)
-    files.append(save_figure(fig, out / "pareto.png"))
-    return files
+    fig, ax = plt.subplots(figsize=(7.5, 5.5))
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    for k, method in enumerate(methods):
+        r = sorted((x for x in rows if x["method"] == method), key=lambda x: -x["spacing_m"])
+        c = [x["cost_wall_per_sim_s"] for x in r]
+        e = [x["error"] for x in r]
+        default = method == "default"
+        ax.plot(c, e, "o-", color="k" if default else f"C{k % 10}", lw=2.5 if default else 1,
+                ms=8 if default else 5, label=method, zorder=3 if default else 2)
+        for x in r:
+            ax.annotate(f"{x['spacing_m'] * 1e3:.3g}", (x["cost_wall_per_sim_s"], x["error"]),
+                        fontsize=6, xytext=(3, 3), textcoords="offset points")
+    front = sorted((x for x in rows if x["pareto_front"]), key=lambda x: x["cost_wall_per_sim_s"])
+    if front:
+        ax.step([x["cost_wall_per_sim_s"] for x in front], [x["error"] for x in front],
+                where="post", color="C3", lw=3, alpha=0.35, label="Pareto front", zorder=1)
+    ax.axvline(1.0, color="k", ls=":", lw=1, label="real time (RTF 1)")
+    ax.set_xscale("log")
+    if all(x["error"] > 0 for x in rows):
+        ax.set_yscale("log")
+    ax.set_xlabel("wall s per simulated s (one core)")
+    ax.set_ylabel("mean relative error vs extrapolated (Q, height, width)")
+    ax.set_title(f"{name}: methods across resolutions (labels: spacing in mm)")
+    ax.legend(fontsize=7)
+    return save_figure(fig, path, quick=quick)
 
 
 if __name__ == "__main__":
-    cli(run, __doc__)
+    cli(run, __doc__, families=tuple(FAMILIES))
