@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from flame_sim.engine.config import load_scene
+from flame_sim.engine.config import load_scene, parse_scene
 from flame_sim.engine.model import FIELDS
 from flame_sim.engine.simulation import Simulation
 
@@ -160,13 +160,20 @@ SCALARS = ("heat_release_w", "height_m", "width_m", "flame_particles", "particle
 
 def run_window(family: Family, overrides: dict | None = None, seed: int = 0,
                spin_up_s: float | None = None, window_s: float | None = None,
-               on_sample=None) -> dict:
+               on_sample=None, scene_data: dict | None = None) -> dict:
     """Run the family's scene with `overrides`, spin up, then sample at family.sample_hz over
     the window. Returns the sampled series (arrays, axis 0 = time), the wall seconds per
     simulated second of the window (cost: compiled loop only, read-outs excluded) and the run's
-    facts. `on_sample(sim, sample)` may add entries to each sample."""
+    facts. `on_sample(sim, sample)` may add entries to each sample. `scene_data`: a scene
+    dict (a variant of the family's YAML) to run instead of the shipped scene."""
     over = {"max_particles": 300000, **family.overrides, **(overrides or {})}
-    sim = Simulation(load_scene(family.scene, overrides=over), seed=seed)
+    if scene_data is not None:
+        data = dict(scene_data)
+        data["parameters"] = {**data.get("parameters", {}), **over}
+        scene = parse_scene(data, f"{family.scene} variant")
+    else:
+        scene = load_scene(family.scene, overrides=over)
+    sim = Simulation(scene, seed=seed)
     spin = family.spin_up_s if spin_up_s is None else spin_up_s
     window = family.window_s if window_s is None else window_s
     sim.step()  # compiled code loaded before timing

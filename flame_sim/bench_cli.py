@@ -1,4 +1,5 @@
-"""`flame-sim bench [study] [--out DIR] [--quick]`: runs the studies in bench/ (issue 5).
+"""`flame-sim bench [study] [--out DIR] [--quick]`: runs the studies in bench/ (issues 5, 12);
+`flame-sim bench stale` lists the results made on an older engine (bench/stale.py).
 
 The bench scripts live beside the package in the repository (bench/*.py), not in the package:
 they are studies of the engine, with bench-only dependencies (pysplishsplash). Each exposes
@@ -11,9 +12,9 @@ import sys
 import time
 from pathlib import Path
 
-# Priority order of issue 5; 'all' runs them in this order.
-STUDIES = ("engine_speed", "accuracy", "stability", "stress", "pareto", "physics", "economy",
-           "peers")
+# 'all' runs them in this order (convergence before pareto: pareto reads its reference).
+STUDIES = ("engine_speed", "accuracy", "convergence", "stability", "stress", "pareto",
+           "physics", "economy", "peers")
 
 
 def bench_dir() -> Path:
@@ -36,10 +37,12 @@ def main(args) -> int:
     study = getattr(args, "study", "all") or "all"
     out = Path(getattr(args, "out", None) or bench_dir() / "results")
     quick = bool(getattr(args, "quick", False))
+    if study == "stale":
+        return load_study("stale").main(["--results", str(out)])
     names = STUDIES if study == "all" else (study,)
     for name in names:
         if name not in STUDIES:
-            print(f"bench: unknown study {name!r} (known: all, {', '.join(STUDIES)})",
+            print(f"bench: unknown study {name!r} (known: all, stale, {', '.join(STUDIES)})",
                   file=sys.stderr)
             return 2
     out.mkdir(parents=True, exist_ok=True)

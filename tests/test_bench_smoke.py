@@ -1,20 +1,24 @@
-"""Every bench study runs in --quick mode on tiny sizes and writes its CSV (and PNG).
+"""Every bench study runs in --quick mode on tiny sizes and writes its stamped CSV (and PNG).
 
-A smoke test only: it checks that the scripts run end to end and produce readable output,
-never their timings (those are noisy on 2 shared cores and belong in the committed results).
+A smoke test only: it checks that the scripts run end to end and produce readable output that
+names the engine commit and parameters it was made with, never their timings (those are noisy
+on 2 shared cores and belong in the committed results).
 """
 import csv
+import json
 import os
 
 import pytest
+from PIL import Image
 
 from flame_sim import bench_cli
 
 
 @pytest.mark.parametrize("study", bench_cli.STUDIES)
-def test_study_runs_quick_and_writes_csv(study, tmp_path, monkeypatch):
+def test_study_runs_quick_and_writes_stamped_outputs(study, tmp_path, monkeypatch):
     monkeypatch.setenv("FLAME_SIM_BENCH_NO_INSTALL", "1")  # a test never installs packages
-    files = bench_cli.load_study(study).run(tmp_path, quick=True)
+    module = bench_cli.load_study(study)
+    files = module.run(tmp_path, quick=True)
     csvs = [f for f in files if str(f).endswith(".csv")]
     assert csvs, files
     for f in files:
@@ -23,6 +27,16 @@ def test_study_runs_quick_and_writes_csv(study, tmp_path, monkeypatch):
         with open(f) as fh:
             rows = list(csv.DictReader(fh))
         assert rows, f
+    import provenance  # bench/ is on sys.path once a study is loaded
+    now = provenance.engine_commit()
+    meta = json.loads((tmp_path / f"{study}.meta.json").read_text())
+    assert meta["engine_commit"] == now["commit"] and meta["quick"] is True
+    assert meta["parameters"]  # the ModelParameters it ran with
+    written = {os.path.basename(f) for f in files} - {f"{study}.meta.json"}
+    assert set(meta["files"]) == written
+    for f in files:
+        if str(f).endswith(".png"):
+            assert now["commit"] in Image.open(f).text.get("Comment", ""), f
 
 
 def test_cli_refuses_an_unknown_study(tmp_path, capsys):
@@ -32,3 +46,14 @@ def test_cli_refuses_an_unknown_study(tmp_path, capsys):
         quick = True
     assert bench_cli.main(Args()) == 2
     assert "unknown study" in capsys.readouterr().err
+
+
+def test_cli_stale_lists_unstamped_results(tmp_path, capsys):
+    (tmp_path / "orphan.csv").write_text("a\n1\n")
+
+    class Args:
+        study = "stale"
+        out = str(tmp_path)
+        quick = False
+    assert bench_cli.main(Args()) == 0
+    assert "stale: " in capsys.readouterr().out
