@@ -31,7 +31,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cli, pyplot, save_figure, write_csv  # noqa: E402
-from observe import FAMILIES, Family, run_window, unknown_parameters  # noqa: E402
+from observe import FAMILIES, run_window, unknown_parameters  # noqa: E402
 from provenance import stamp  # noqa: E402
 import stats  # noqa: E402
 from flame_sim.engine.config import scene_path  # noqa: E402

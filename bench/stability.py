@@ -90,7 +90,7 @@ def one_run(spacing, lap, clamp, duration, axis=None, value=None, fixed_dt=0.0):
         sim.set_wind(wind)
     t0 = time.perf_counter()
     reason = ""
-    vmax = amax_proxy = tmax = 0.0
+    vmax = tmax = 0.0
     chunk = duration / 20
     half = None  # (time, steps) half way: the mean dt of the second half, past the start-up
     while sim.time < duration - 1e-9:
@@ -109,7 +109,8 @@ def one_run(spacing, lap, clamp, duration, axis=None, value=None, fixed_dt=0.0):
     st = sim.statistics()
     t_half, s_half = half if half is not None and sim.steps > half[1] else (0.0, 0)
     return {"blew_up": bool(reason), "reason": reason, "sim_s": sim.time, "steps": sim.steps,
-            "mean_dt_s": (sim.time - t_half) / max(1, sim.steps - s_half), "flame_particles": st["flame_particles"],
+            "mean_dt_s": (sim.time - t_half) / max(1, sim.steps - s_half),
+            "flame_particles": st["flame_particles"],
             "vmax_m_s": vmax, "tmax_k": tmax, "buoyancy_accel_m_s2": amax_proxy,
             "wall_s": time.perf_counter() - t0, "params": p}
 
