@@ -79,16 +79,22 @@ def study_family(family: Family, overrides: dict | None = None, label: str = "de
         ses = [float(r["se"][key]) for r in runs]
         g = stats.grid_convergence(h, means, se=ses, p_bounds=P_BOUNDS)
         ext_se = _extrapolation_se(h, means, ses) if np.isfinite(g["p_used"]) else float("nan")
+        # with a fourth grid, the coarser triplet's order says whether the trend holds
+        coarse = stats.grid_convergence(h[:-1], means[:-1], se=ses[:-1]) if len(h) > 3 else {}
         refs.append({"family": family.scene, "method": label, "observable": key,
                      "f_ext": g["f_ext"], "f_ext_se": ext_se, "observed_order": g["p"],
                      "order_used": g["p_used"],
-                     "convergence": g["kind"], "gci_fine": g["gci_fine"],
+                     "convergence": g["kind"], "reference": g["reference"],
+                     "gci_fine": g["gci_fine"],
                      "asymptotic_ratio": g["asymptotic_ratio"],
-                     "finest_spacing_m": min(h)})
+                     "finest_spacing_m": min(h),
+                     "observed_order_coarser_triplet": coarse.get("p", float("nan")),
+                     "convergence_coarser_triplet": coarse.get("kind", "")})
         for r, m, e in zip(runs, means, ses):
             rows.append({"family": family.scene, "method": label, "spacing_m": r["spacing_m"],
                          "observable": key, "mean": m, "se": e, "block": r["block"][key],
                          "samples": len(r["series"][key]), "f_ext": g["f_ext"],
+                         "reference": g["reference"],
                          "rel_error_vs_ext": stats.relative_error(m, g["f_ext"]),
                          "rel_error_se": e / abs(g["f_ext"]) if g["f_ext"] else float("nan"),
                          "cost_wall_per_sim_s": r["cost_wall_per_sim_s"],
@@ -158,10 +164,11 @@ def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):
         ax[0].errorbar(h, f, yerr=2 * e, fmt="o-", capsize=3,
                        label=f"{key}: p {ref['observed_order']:.2g} ({ref['convergence']}), "
                              f"GCI {100 * ref['gci_fine']:.2g} %")
-        ax[0].axhspan(1 - ref["f_ext_se"] / abs(ref["f_ext"]) if ref["f_ext"] else 1, 1 + (
-            ref["f_ext_se"] / abs(ref["f_ext"]) if ref["f_ext"] else 0), color=f"C{k}",
-            alpha=0.1)
-    ax[0].axhline(1.0, color="k", ls=":", lw=0.8, label="extrapolated (h -> 0)")
+        band = ref["f_ext_se"] / abs(ref["f_ext"]) if ref["f_ext"] else float("nan")
+        if np.isfinite(band):
+            ax[0].axhspan(1 - band, 1 + band, color=f"C{k}", alpha=0.1)
+    ax[0].axhline(1.0, color="k", ls=":", lw=0.8,
+                  label="reference: Richardson (monotone) or finest grid")
     ax[0].set_xlabel("particle spacing [mm]")
     ax[0].set_ylabel("time average / extrapolated value (2 s.e. bars)")
     ax[0].set_title(f"{family.scene}: Richardson from the 3 finest grids")

@@ -71,7 +71,7 @@ def measure(family, method, over, d, ref):
            "cost_wall_per_sim_s": r["cost_wall_per_sim_s"], "mean_dt_s": r["mean_dt_s"],
            "finite": r["finite"], "budget_hits": r["budget_hits"],
            "mean_flame_particles": float(np.mean(s["flame_particles"]))}
-    errs = []
+    errs, ses = [], []
     for key in OBSERVABLES:
         mean, se, _ = stats.block_bootstrap(s[key])
         e = stats.relative_error(float(mean), ref[key])
@@ -79,7 +79,11 @@ def measure(family, method, over, d, ref):
         row[f"{key}_se"] = float(se)
         row[f"err_{key}"] = e
         errs.append(e)
+        ses.append(float(se) / abs(ref[key]) if ref[key] else float("nan"))
     row["error"] = float(np.mean(errs))
+    # sampling error of the mean error (the reference's own uncertainty is not included: it
+    # is in convergence_reference.csv)
+    row["error_se"] = float(np.sqrt(np.sum(np.square(ses)))) / len(ses)
     return row
 
 
@@ -136,8 +140,9 @@ def plot_family(name, rows, path, quick):
         c = [x["cost_wall_per_sim_s"] for x in r]
         e = [x["error"] for x in r]
         default = method == "default"
-        ax.plot(c, e, "o-", color="k" if default else f"C{k % 10}", lw=2.5 if default else 1,
-                ms=8 if default else 5, label=method, zorder=3 if default else 2)
+        ax.errorbar(c, e, yerr=[x.get("error_se", 0.0) for x in r], fmt="o-", capsize=2,
+                    color="k" if default else f"C{k % 10}", lw=2.5 if default else 1,
+                    ms=8 if default else 5, label=method, zorder=3 if default else 2)
         for x in r:
             ax.annotate(f"{x['spacing_m'] * 1e3:.3g}", (x["cost_wall_per_sim_s"], x["error"]),
                         fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -150,7 +155,7 @@ def plot_family(name, rows, path, quick):
     if all(x["error"] > 0 for x in rows):
         ax.set_yscale("log")
     ax.set_xlabel("wall s per simulated s (one core)")
-    ax.set_ylabel("mean relative error vs extrapolated (Q, height, width)")
+    ax.set_ylabel("mean relative error vs extrapolated (Q, height, width; 1 s.e.)")
     ax.set_title(f"{name}: methods across resolutions (labels: spacing in mm)")
     ax.legend(fontsize=7)
     return save_figure(fig, path, quick=quick)

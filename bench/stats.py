@@ -114,42 +114,59 @@ def gci_fine(f1, f2, r21, p, safety=1.25):
 
 def grid_convergence(h, f, safety=1.25, se=None, p_bounds=None) -> dict:
     """Observed order, extrapolated value and GCI from the three finest of the grids h (any
-    order, any ratios) with values f. With no determinable order (oscillatory beyond the
-    iteration, divergent, or fewer than three grids) the extrapolated value is the finest
-    grid's and 'p' is nan: the 'kind' says why.
+    order, any ratios) with values f. Returns p (observed), p_used, f_ext, gci_fine (a
+    relative error band of the finest grid), asymptotic_ratio, kind and reference ('richardson'
+    or 'finest grid'):
 
-    se: standard errors of f; when a difference between two of the three grids is under two
-    combined standard errors the change is not resolved ('within noise', no extrapolation).
-    p_bounds (lo, hi): the order used to extrapolate ('p_used') is the observed one clipped to
-    it (Roache 1998 advises no extrapolation beyond the formal order)."""
+    - monotone: Richardson with p_used = p clipped to p_bounds (Roache 1998 advises no
+      extrapolation beyond the formal order), GCI with the safety factor;
+    - oscillatory: no extrapolation; the band is half the range of the three values
+      (Stern et al. 2001, J. Fluids Eng. 123, for oscillatory convergence);
+    - divergent, too few grids or no order: the finest value, no band.
+    se: standard errors of f. A grid difference under two combined standard errors is not
+    resolved: 'converged within noise' when it is the fine pair (f_ext = f1, band = 2 se),
+    'pre-asymptotic (coarse pair within noise)' when only the coarse pair is, 'within noise'
+    when both are; none of them is extrapolated."""
     h = np.asarray(h, float)
     f = np.asarray(f, float)
     order = np.argsort(h)
     h, f = h[order], f[order]
-    out = {"p": float("nan"), "kind": "too few grids", "f_ext": float(f[0]) if len(f) else
-           float("nan"), "gci_fine": float("nan"), "asymptotic_ratio": float("nan")}
+    out = {"p": float("nan"), "p_used": float("nan"), "kind": "too few grids",
+           "f_ext": float(f[0]) if len(f) else float("nan"), "gci_fine": float("nan"),
+           "asymptotic_ratio": float("nan"), "reference": "finest grid"}
     if len(h) < 3 or not np.all(np.isfinite(f[:3])):
         return out
     f1, f2, f3 = f[:3]
     r21, r32 = h[1] / h[0], h[2] / h[1]
     p, kind = observed_order_three(f1, f2, f3, r21, r32)
-    out["kind"] = kind
-    out["p_used"] = float("nan")
+    out.update(kind=kind, p=p)
     if se is not None:
         e = np.nan_to_num(np.asarray(se, float)[order][:3])
-        if abs(f2 - f1) < 2 * math.hypot(e[0], e[1]) or abs(f3 - f2) < 2 * math.hypot(e[1], e[2]):
-            out["kind"] = f"{kind}, within noise"
-            out["p"] = p
+        fine_noise = abs(f2 - f1) < 2 * math.hypot(e[0], e[1])
+        coarse_noise = abs(f3 - f2) < 2 * math.hypot(e[1], e[2])
+        if fine_noise or coarse_noise:
+            if fine_noise and coarse_noise:
+                out["kind"] = "within noise"
+            elif fine_noise:
+                out["kind"] = "converged within noise"
+            else:
+                out["kind"] = "pre-asymptotic (coarse pair within noise)"
+            if fine_noise and f1 != 0:
+                out["gci_fine"] = 2 * math.hypot(e[0], e[1]) / abs(f1)
             return out
     if kind == "exact":
-        out.update(p=float("nan"), f_ext=float(f1), gci_fine=0.0)
+        out.update(p=float("nan"), gci_fine=0.0)
         return out
-    if not np.isfinite(p) or p <= 0:
+    if kind == "oscillatory":
+        if f1 != 0:
+            out["gci_fine"] = 0.5 * (max(f1, f2, f3) - min(f1, f2, f3)) / abs(f1)
         return out
-    out["p"] = p
+    if not np.isfinite(p) or p <= 0 or kind != "monotone":
+        return out
     if p_bounds is not None:
         p = float(np.clip(p, *p_bounds))
     out["p_used"] = p
+    out["reference"] = "richardson"
     out["f_ext"] = float(richardson(f1, f2, r21, p))
     out["gci_fine"] = gci_fine(f1, f2, r21, p, safety)
     # near 1 when the three grids are in the asymptotic range (Roache 1998; absolute error

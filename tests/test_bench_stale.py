@@ -59,10 +59,14 @@ def test_stale_lists_old_and_unstamped_results_and_exits_0(tmp_path):
 
 def test_legacy_marking_infers_a_commit_from_history():
     # a committed results file's inferred commit is a real engine commit of this repository
+    # (a shallow clone lacks the history: there the stamp's format is what can be checked)
+    shallow = provenance._git("rev-parse", "--is-shallow-repository") == "true"
     results = REPO / "bench" / "results"
     for meta_path in results.glob("*.meta.json"):
         meta = json.loads(meta_path.read_text())
         if meta.get("inferred"):
-            kind = provenance._git("cat-file", "-t", meta["engine_commit"])
-            assert kind == "commit", meta_path
+            assert re.fullmatch(r"[0-9a-f]{40}", meta["engine_commit"]), meta_path
+            if not shallow:
+                kind = provenance._git("cat-file", "-t", meta["engine_commit"])
+                assert kind == "commit", meta_path
     assert stale.LEGACY_PREFIXES["node_"] == "bench_node"

@@ -63,7 +63,8 @@ def test_observed_order_extrapolation_and_gci_on_an_exact_power_law():
 def test_grid_convergence_names_oscillation_and_divergence():
     h = [1.0, 1.5, 2.25]
     osc = stats.grid_convergence(h, [1.0, 1.2, 0.7])
-    assert osc["kind"] == "oscillatory"
+    assert osc["kind"] == "oscillatory" and osc["f_ext"] == 1.0  # not extrapolated
+    assert osc["gci_fine"] == pytest.approx(0.25)  # half the range of 0.7..1.2, relative
     div = stats.grid_convergence(h, [1.0, 1.1, 1.15])  # changes grow toward the fine grid
     assert div["kind"] == "divergent"
     assert math.isnan(div["p"]) and div["f_ext"] == 1.0  # falls back to the finest value
@@ -109,7 +110,12 @@ def test_puffing_prominence_finds_a_mode_and_rejects_noise():
 def test_grid_convergence_refuses_to_extrapolate_noise_and_bounds_the_order():
     h = [1.0, 1.5, 2.25]
     noisy = stats.grid_convergence(h, [1.00, 1.02, 1.05], se=[0.05, 0.05, 0.05])
-    assert noisy["kind"].endswith("within noise") and noisy["f_ext"] == 1.0
+    assert noisy["kind"] == "within noise" and noisy["f_ext"] == 1.0
+    settled = stats.grid_convergence(h, [1.00, 1.01, 1.5], se=[0.02, 0.02, 0.02])
+    assert settled["kind"] == "converged within noise"
+    assert settled["gci_fine"] == pytest.approx(2 * math.hypot(0.02, 0.02))
+    early = stats.grid_convergence(h, [1.5, 1.01, 1.00], se=[0.02, 0.02, 0.02])
+    assert early["kind"].startswith("pre-asymptotic") and early["reference"] == "finest grid"
     steep = stats.grid_convergence(h, [1.0 + 0.01, 1.0 + 0.2, 1.0 + 3.0], p_bounds=(0.5, 2.0))
     assert steep["p"] > 2.0 and steep["p_used"] == 2.0
     assert steep["f_ext"] == pytest.approx(stats.richardson(1.01, 1.2, 1.5, 2.0))
