@@ -11,8 +11,8 @@ extrapolation and Roache's grid-convergence index (safety factor 1.25); every co
 error is stated against the extrapolated value. Profiles and masks are compared with the
 finest grid (intersection over union of the masks).
 
-Full run: about 6-10 minutes on one core (burner 8 mm and candle/merge 1.2 mm dominate);
---quick: the candle at 3, 2.6, 2.2 mm over 0.2 s (well under a minute after compilation).
+Full run: about 5 minutes on one core (the merge at 1.2 mm alone about 100 s); --quick: the
+candle at 3, 2.6, 2.2 mm over 0.2 s (seconds after compilation).
 
 Run: python bench/convergence.py [--quick] [--family candle]  (or: flame-sim bench convergence)
 """
@@ -135,8 +135,9 @@ def _rel_l2(a, ref):
 
 
 def load_reference(results_dir, family: str, quick: bool):
-    """The extrapolated values {observable: f_ext} of a convergence run on the current engine
-    (same quick mode), or None when there is none: callers then run the ladder themselves."""
+    """({observable: reference value}, {observable: its kind}) of a convergence run on the
+    current engine (same quick mode), or None when there is none: callers then run the ladder
+    themselves."""
     path = Path(results_dir) / REFERENCE_FILE
     meta_path = Path(results_dir) / "convergence.meta.json"
     if not path.exists() or not meta_path.exists():
@@ -149,7 +150,10 @@ def load_reference(results_dir, family: str, quick: bool):
     with open(path) as fh:
         rows = [r for r in csv.DictReader(fh) if r["family"] == family
                 and r["method"] == "default"]
-    return {r["observable"]: float(r["f_ext"]) for r in rows} or None
+    if not rows:
+        return None
+    return ({r["observable"]: float(r["f_ext"]) for r in rows},
+            {r["observable"]: r.get("reference", "") for r in rows})
 
 
 def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):

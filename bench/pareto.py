@@ -7,9 +7,9 @@ default method (bench/convergence.py; read from its results when they were made 
 engine, run here otherwise). One chart per family: a curve per method across resolutions,
 real time (cost 1) marked, the default highlighted, the Pareto front of all points drawn.
 
-Full run: about 15-25 minutes on one core (10 methods x 3 spacings x 3 families, plus the
-convergence ladders if their results are not current); --quick: the candle at 3 and 2.6 mm,
-three methods, a short window (under a minute after compilation).
+Full run: about 20-30 minutes on one core (12 methods x 3 spacings x 3 families, plus the
+convergence ladders if their results are not current; --family splits it); --quick: the candle
+at 3 and 2.6 mm, three methods, a short window (seconds after compilation).
 
 Run: python bench/pareto.py [--quick] [--family burner]   (or: flame-sim bench pareto)
 """
@@ -26,7 +26,22 @@ from common import cli, pyplot, save_figure, write_csv  # noqa: E402
 import convergence  # noqa: E402
 from observe import FAMILIES, QUICK_FAMILY, run_window, unknown_parameters  # noqa: E402
 from provenance import stamp  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
 import stats  # noqa: E402
+
+
+class Scaled:
+    """An override relative to the family's own value (the burner's c is not the candle's)."""
+
+    def __init__(self, factor):
+        self.factor = factor
+
+    def __call__(self, value):
+        return value * self.factor
+
+    def __repr__(self):
+        return f"x{self.factor:g} of the scene's value"
+
 
 # A method is a name and the ModelParameters overrides that make it; adding one is one line.
 # A method whose keys the current engine does not know is skipped with a note ('model' is the
@@ -37,6 +52,8 @@ METHODS = {
     "physical model": {"model": "physical"},
     "brookshaw Laplacian": {"laplacian": "brookshaw"},
     "no pressure clamp": {"clamp_negative_pressure": False},
+    "sound speed x0.5": {"sound_speed_m_s": Scaled(0.5)},
+    "sound speed x2": {"sound_speed_m_s": Scaled(2.0)},
     "float32": {"precision": "float32"},
     "cfl 0.3": {"cfl_number": 0.3},
     "cfl 0.8": {"cfl_number": 0.8},
@@ -55,17 +72,25 @@ def family_ladder(family, quick):
 
 
 def reference(out, name, family, quick):
+    """({observable: reference value}, {observable: 'richardson' or 'finest grid'}, source)."""
     ref = convergence.load_reference(out, name, quick)
     if ref is not None:
         print(f"[pareto] {name}: reference from {out}/{convergence.REFERENCE_FILE}", flush=True)
-        return ref, "convergence results"
+        return ref[0], ref[1], "convergence results"
     print(f"[pareto] {name}: no current convergence results; running its ladder", flush=True)
     _, refs, _, _, _ = convergence.study_family(family)
-    return {r["observable"]: r["f_ext"] for r in refs}, "convergence ladder run here"
+    return ({r["observable"]: r["f_ext"] for r in refs},
+            {r["observable"]: r["reference"] for r in refs}, "convergence ladder run here")
+
+
+def resolve(family, over):
+    """Overrides with every Scaled value applied to the family's scene value."""
+    base = load_scene(family.scene).parameters
+    return {k: (v(getattr(base, k)) if isinstance(v, Scaled) else v) for k, v in over.items()}
 
 
 def measure(family, method, over, d, ref):
-    r = run_window(family, {**over, "particle_spacing_m": d})
+    r = run_window(family, {**resolve(family, over), "particle_spacing_m": d})
     s = r["series"]
     row = {"family": family.scene, "method": method, "spacing_m": d,
            "cost_wall_per_sim_s": r["cost_wall_per_sim_s"], "mean_dt_s": r["mean_dt_s"],
@@ -94,7 +119,8 @@ def run(out: Path, quick: bool = False, families=None):
     methods = {k: METHODS[k] for k in QUICK_METHODS} if quick else METHODS
     rows, skipped, ref_source = [], [], {}
     for name, fam in chosen.items():
-        ref, ref_source[name] = reference(out, name, fam, quick)
+        ref, kinds, source = reference(out, name, fam, quick)
+        ref_source[name] = {"source": source, "kinds": kinds}
         for method, over in methods.items():
             unknown = unknown_parameters(over)
             if unknown:
@@ -109,7 +135,7 @@ def run(out: Path, quick: bool = False, families=None):
                       f"{rows[-1]['cost_wall_per_sim_s']:.3g}, error {rows[-1]['error']:.3g}",
                       flush=True)
         for key in OBSERVABLES:
-            rows.append({"family": name, "method": "reference (extrapolated)",
+            rows.append({"family": name, "method": f"reference ({kinds[key]})",
                          "spacing_m": 0.0, key: ref[key]})
     front_rows = [r for r in rows if "error" in r]
     mask = np.zeros(len(front_rows), bool)
