@@ -30,9 +30,11 @@ class Family:
     spin_up_s: float
     window_s: float
     sample_hz: float
-    z_top_m: float           # profiles and the image span [source top, source top + z_top]
+    z_top_m: float           # profiles and the image reach z_top above the source top
     x_half_m: float          # the image spans [-x_half, x_half] around the axis
     pixel_m: float
+    z_below_m: float = 0.01  # the image also spans this far below the source top (flame
+    # beside a wick)
     profile_points: int = 40
     overrides: dict = field(default_factory=dict)
 
@@ -43,7 +45,7 @@ FAMILIES = {
     "merge": Family("merge", (0.003, 0.002, 0.0015, 0.0012), 1.0, 2.0, 30.0,
                     0.06, 0.03, 0.001),
     "burner": Family("burner", (0.015, 0.012, 0.010, 0.008), 1.5, 3.0, 30.0,
-                     0.6, 0.25, 0.005),
+                     0.6, 0.25, 0.005, z_below_m=0.05),
 }
 
 # --quick: the candle on a coarse ladder, short window (a smoke test of the machinery)
@@ -77,15 +79,15 @@ def ambient_filled_interpolation(points, x, values, volume, h, ambient):
     """SPH interpolation A(p) = sum_j V_j A_j W(p - x_j) + (1 - sum_j V_j W) A_ambient with the
     poly6 kernel (Muller 2003, eq. 20): where the resampled cloud has no particles the air is
     ambient, so the unsimulated air counts as ambient instead of being extrapolated from the
-    flame (Shepard normalisation where the cloud is denser than rest)."""
+    flame (Shepard normalisation where the cloud is denser than rest). values (N, k) and
+    ambient (k,) interpolate k fields with one set of weights."""
     c = 315.0 / (64.0 * math.pi * h ** 9)
     d2 = ((points[:, None, :] - x[None, :, :]) ** 2).sum(-1)
     w = c * np.clip(h * h - d2, 0.0, None) ** 3 * volume[None, :]
-    s = w.sum(1)
-    a = w @ values
-    filled = s < 1.0
-    out = np.where(filled, a + (1.0 - s) * ambient, a / np.maximum(s, 1e-300))
-    return out
+    s = w.sum(1)[:, None]
+    a = w @ np.asarray(values, float).reshape(len(x), -1)
+    ambient = np.asarray(ambient, float).reshape(1, -1)
+    return np.where(s < 1.0, a + (1.0 - s) * ambient, a / np.maximum(s, 1e-300))
 
 
 class Observer:
@@ -97,9 +99,9 @@ class Observer:
         self.ax, self.ay, self.z0 = source_frame(sim)
         self.z = self.z0 + np.linspace(0.0, family.z_top_m, family.profile_points)
         nx = int(round(2 * family.x_half_m / family.pixel_m))
-        nz = int(round(family.z_top_m / family.pixel_m))
+        nz = int(round((family.z_top_m + family.z_below_m) / family.pixel_m))
         self.x_edges = self.ax + np.linspace(-family.x_half_m, family.x_half_m, nx + 1)
-        self.z_edges = self.z0 + np.linspace(0.0, family.z_top_m, nz + 1)
+        self.z_edges = self.z0 + np.linspace(-family.z_below_m, family.z_top_m, nz + 1)
         d = sim.params.particle_spacing_m
         self._blur = _gaussian_kernel(0.5 * d / family.pixel_m)
 
@@ -125,9 +127,10 @@ class Observer:
         vol = sim.mass / np.maximum(rho, 1e-12)
         h = p.support_radius_m
         if len(xg):
-            out["T_profile"] = ambient_filled_interpolation(pts, xg, Tg, vol, h,
-                                                            p.ambient_temperature_k)
-            out["w_profile"] = ambient_filled_interpolation(pts, xg, vg[:, 2], vol, h, 0.0)
+            prof = ambient_filled_interpolation(pts, xg, np.column_stack([Tg, vg[:, 2]]), vol,
+                                                h, [p.ambient_temperature_k, 0.0])
+            out["T_profile"] = prof[:, 0]
+            out["w_profile"] = prof[:, 1]
         else:
             out["T_profile"] = np.full(len(self.z), p.ambient_temperature_k)
             out["w_profile"] = np.zeros(len(self.z))

@@ -1,0 +1,52 @@
+"""bench/observe.py: the read-outs of the flame studies on cases whose answer is known."""
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+import observe  # noqa: E402
+from flame_sim.engine.config import load_scene  # noqa: E402
+from flame_sim.engine.model import ModelParameters  # noqa: E402
+from flame_sim.engine.simulation import Simulation, lattice_mass  # noqa: E402
+
+
+def test_ambient_filled_interpolation_inside_a_lattice_and_in_empty_air():
+    d = 0.003
+    p = ModelParameters(particle_spacing_m=d)
+    ax = np.arange(-6, 7) * d
+    x = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
+    vol = np.full(len(x), lattice_mass(p) / p.rest_density_kg_m3)
+    values = np.column_stack([np.full(len(x), 1000.0), np.full(len(x), 2.0)])
+    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 6 * d + p.support_radius_m / 2]])
+    out = observe.ambient_filled_interpolation(pts, x, values, vol, p.support_radius_m,
+                                               [300.0, 0.0])
+    assert out[0] == pytest.approx([1000.0, 2.0], rel=1e-9)  # lattice density is rho_0 exactly
+    assert out[1] == pytest.approx([300.0, 0.0])  # no gas: ambient air
+    assert 300.0 < out[2, 0] < 1000.0 and 0.0 < out[2, 1] < 2.0  # the cloud's edge: between
+
+
+def test_candle_read_outs_are_in_the_wick_frame_and_the_image_keeps_the_light():
+    sim = Simulation(load_scene("candle"))
+    ax, ay, z0 = observe.source_frame(sim)
+    assert abs(ax) < 1e-9 and abs(ay) < 1e-9
+    wick_top = sim.solid_positions("wick")[:, 2].max()
+    assert z0 == pytest.approx(wick_top)
+    sim.advance(0.3)
+    obs = observe.Observer(sim, observe.FAMILIES["candle"])
+    s = obs.sample()
+    xf, T, _ = sim.flame_particles()
+    assert s["flame_particles"] == len(T) > 3
+    assert s["height_m"] == pytest.approx(np.percentile(xf[:, 2], 95) - z0)
+    assert 0 < s["width_m"] < 0.04
+    light = (T ** 4).sum() * sim.params.particle_spacing_m ** 3
+    assert s["image"].sum() == pytest.approx(light, rel=0.02)  # blur moves light, keeps it
+    assert s["T_profile"].shape == (observe.FAMILIES["candle"].profile_points,)
+    assert s["T_profile"][-1] == pytest.approx(300.0, abs=1.0)  # 6 cm up: ambient air
+    assert s["T_profile"][:5].max() > 600.0  # just above the wick: the flame
+
+
+def test_methods_for_a_later_engine_are_recognised():
+    assert observe.unknown_parameters({"model": "paper", "cfl_number": 0.5}) in ([], ["model"])
+    assert observe.unknown_parameters({"no_such_parameter": 1}) == ["no_such_parameter"]
