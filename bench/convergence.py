@@ -165,17 +165,20 @@ def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):
         h = np.array([x["spacing_m"] for x in r]) * 1e3
         f = np.array([x["mean"] for x in r]) / ref["f_ext"]
         e = np.array([x["se"] for x in r]) / abs(ref["f_ext"])
-        ax[0].errorbar(h, f, yerr=2 * e, fmt="o-", capsize=3,
-                       label=f"{key}: p {ref['observed_order']:.2g} ({ref['convergence']}), "
-                             f"GCI {100 * ref['gci_fine']:.2g} %")
+        label = f"{key}: {ref['convergence']}"
+        if np.isfinite(ref["order_used"]):
+            label += f", p {ref['observed_order']:.2g} (used {ref['order_used']:.2g})"
+        if np.isfinite(ref["gci_fine"]):
+            label += f", band {100 * ref['gci_fine']:.2g} %"
+        ax[0].errorbar(h, f, yerr=2 * e, fmt="o-", capsize=3, label=label)
         band = ref["f_ext_se"] / abs(ref["f_ext"]) if ref["f_ext"] else float("nan")
         if np.isfinite(band):
             ax[0].axhspan(1 - band, 1 + band, color=f"C{k}", alpha=0.1)
     ax[0].axhline(1.0, color="k", ls=":", lw=0.8,
                   label="reference: Richardson (monotone) or finest grid")
     ax[0].set_xlabel("particle spacing [mm]")
-    ax[0].set_ylabel("time average / extrapolated value (2 s.e. bars)")
-    ax[0].set_title(f"{family.scene}: Richardson from the 3 finest grids")
+    ax[0].set_ylabel("time average / reference value (2 s.e. bars)")
+    ax[0].set_title(f"{family.scene}: convergence of the 3 finest grids")
     ax[0].legend(fontsize=6)
     for run in runs:
         lab = f"{run['spacing_m'] * 1e3:.3g} mm"

@@ -111,7 +111,8 @@ class Observer:
         xf, Tf, _ = sim.flame_particles()
         k = len(Tf)
         out = {"time_s": sim.time, "particles": sim.n, "flame_particles": k,
-               "heat_release_w": sim.heat_release_w()}
+               # the engine's own Q (its definition follows the flame model in use)
+               "heat_release_w": sim.statistics()["heat_release_w"]}
         if k >= 3:
             out["height_m"] = max(0.0, float(np.percentile(xf[:, 2], HEIGHT_PERCENTILE))
                                   - self.z0)

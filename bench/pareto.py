@@ -123,6 +123,12 @@ def run(out: Path, quick: bool = False, families=None):
         ref_source[name] = {"source": source, "kinds": kinds}
         for method, over in methods.items():
             unknown = unknown_parameters(over)
+            base = load_scene(fam.scene).parameters
+            if method != "default" and not unknown and all(
+                    getattr(base, k) == v for k, v in resolve(fam, over).items()):
+                print(f"[pareto] {name}: {method!r} is the scene's default; not run twice",
+                      flush=True)
+                continue
             if unknown:
                 if name == next(iter(chosen)):
                     print(f"[pareto] skipped {method!r}: the engine has no parameter "

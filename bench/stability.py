@@ -46,8 +46,7 @@ AXES = ("dt_s", "sound_speed_m_s", "kinematic_viscosity_m2_s", "wind_m_s", "plat
 
 
 def blown(sim: Simulation) -> str:
-    _, v, T, _, rho = sim.gas_particles()
-    x = sim.fields.x[:sim.n]
+    x, v, T, _, rho = sim.gas_particles()
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(v)) and np.all(np.isfinite(T))
             and np.all(np.isfinite(rho))):
         return "non-finite"
