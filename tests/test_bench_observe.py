@@ -50,3 +50,18 @@ def test_candle_read_outs_are_in_the_wick_frame_and_the_image_keeps_the_light():
 def test_methods_for_a_later_engine_are_recognised():
     assert observe.unknown_parameters({"model": "paper", "cfl_number": 0.5}) in ([], ["model"])
     assert observe.unknown_parameters({"no_such_parameter": 1}) == ["no_such_parameter"]
+
+
+def test_reference_correlations_of_the_physics_study():
+    import physics
+    # REFERENCE_DATA.md's own example: 1,690 kW on D = 1.6 m gives 2.96 m
+    assert float(physics.heskestad(1690.0, 1.6)) == pytest.approx(2.96, abs=0.01)
+    dT, u = physics.mccaffrey([0.05, 0.1, 0.5], 100.0)
+    assert dT[0] == 800.0 and dT[1] == pytest.approx(630.0)
+    assert dT[2] == pytest.approx(21.6 * 0.5 ** (-5 / 3))
+    q5 = 100.0 ** 0.2
+    assert u[0] == pytest.approx(6.84 * 0.05 ** 0.5 * q5) and u[1] == pytest.approx(1.93 * q5)
+    # the regions meet within a few percent (McCaffrey's fits are continuous by design)
+    lo, hi = physics.mccaffrey([0.0799, 0.0801, 0.1999, 0.2001], 1.0)
+    assert lo[0] == pytest.approx(lo[1], rel=0.05) and lo[2] == pytest.approx(lo[3], rel=0.05)
+    assert hi[0] == pytest.approx(hi[1], rel=0.05) and hi[2] == pytest.approx(hi[3], rel=0.05)
