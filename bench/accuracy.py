@@ -24,55 +24,36 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from provenance import stamp  # noqa: E402
 from common import save_figure, cli, observed_order, pyplot, simulation, write_csv  # noqa: E402
 from flame_sim.engine.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
-from flame_sim.engine.kernels import kernel_coefficients  # noqa: E402
+from flame_sim.engine.fixed_cloud import evaluate_passes  # noqa: E402
 from flame_sim.engine.model import ModelParameters  # noqa: E402
-from flame_sim.engine.neighbors import (fill_neighbor_lists, sort_by_cell,  # noqa: E402
-                                        table_size_for)
 from flame_sim.engine.simulation import lattice_mass  # noqa: E402
-from flame_sim.engine.sph import density_pass, interaction_pass  # noqa: E402
 
 LAPLACIANS = {"mueller": LAPLACIAN_MUELLER, "brookshaw": LAPLACIAN_BROOKSHAW}
 
 
 class FixedCloud:
-    """Particles that do not move, with neighbour lists and densities from the engine's
-    kernels: dT/dt = k_h lapl T evaluated by interaction_pass."""
+    """Particles that do not move: dT/dt = k_h lapl T evaluated by the paper model's passes
+    (engine/fixed_cloud.py)."""
 
-    def __init__(self, x, spacing, ratio=2.0, width=128):
-        n = len(x)
+    def __init__(self, x, spacing, ratio=2.0):
         self.h = spacing * ratio
         self.mass = lattice_mass(ModelParameters(particle_spacing_m=spacing,
                                                  smoothing_ratio=ratio))
-        m = table_size_for(n)
-        cell = np.zeros((n, 3), np.int64)
-        start = np.zeros(m + 1, np.int64)
-        order = np.zeros(n, np.int64)
-        mask = sort_by_cell(x, n, 1.0 / self.h, cell, start, order, np.zeros(n, np.int64),
-                            np.zeros((n, 3), np.int64), np.zeros(m, np.int64))
-        self.x = np.ascontiguousarray(x[order])
-        self.nbr = np.zeros((n, width), np.int32)
-        self.cnt = np.zeros(n, np.int32)
-        fill_neighbor_lists(self.x, n, self.h, cell, start, mask, self.nbr, self.cnt)
-        assert self.cnt.max() <= width
-        self.n = n
-        self.coeff = kernel_coefficients(self.h)
-        self.zeros = np.zeros(n)
-        self.solid = np.full(n, -1, np.int32)
-        self.rho = np.zeros(n)
-        density_pass(self.x, self.zeros, self.zeros, self.solid, n, self.nbr, self.cnt,
-                     self.mass, self.h, self.coeff[0], 1.18, 600.0, 0.05, self.rho,
-                     np.zeros(n, np.int32))
-        self._v = np.zeros((n, 3))
-        self._acc = np.zeros((n, 3))
-        self._nrm = np.zeros((n, 3))
-        self._dT = np.zeros(n)
-        self._dF = np.zeros(n)
+        n = len(x)
+        zeros = np.zeros(n)
+        first = evaluate_passes(x, np.zeros((n, 3)), zeros + 300.0, zeros, self.mass, self.h)
+        self.order = first["order"]
+        self.x = first["x"]
+        self.rho = first["rho"]
 
     def rate(self, T, k_h, kind):
-        interaction_pass(self.x, self._v, self.rho, self.zeros, T, self.zeros, self.solid,
-                         self.n, self.nbr, self.cnt, self.mass, self.h, self.coeff, 0.0, k_h,
-                         0.0, kind, self._acc, self._nrm, self._dT, self._dF)
-        return self._dT.copy()
+        """dT/dt at the sorted particles for T given in the sorted order."""
+        n = len(self.x)
+        out = evaluate_passes(self.x, np.zeros((n, 3)), T, np.zeros(n), self.mass, self.h,
+                              k_h=k_h, laplacian=kind, dt=1e-6)
+        back = np.empty(n)
+        back[out["order"]] = out["dT"]  # evaluate_passes sorted the sorted cloud again
+        return back
 
 
 def gaussian(x, sigma2, amp=1.0):

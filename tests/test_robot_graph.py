@@ -253,7 +253,8 @@ def publish_clock_ticks(node, start_ns, step_ns, count, pause_s):
 
 
 def sim_time(item) -> float:
-    return float(item[6]["sim_time_s"])
+    """The status's simulation time; NaN while the node is still starting (no statistics)."""
+    return float(item[6].get("sim_time_s", "nan"))
 
 
 DIAG_NAME = "/flame_sim: simulation"

@@ -14,11 +14,17 @@ near rho_0 and its pressure is measured against the ambient's.
 import numpy as np
 from numba import njit
 
-from .layout import C_GHOSTS, C_N, K_H, K_RHO0, K_SPACING, K_TAMB, K_WX, K_WY, K_WZ
+from .layout import C_GHOSTS, C_N, K_H, K_MASS, K_RHO0, K_SPACING, K_TAMB, K_WX, K_WY, K_WZ
 from .particles import GAS, GHOST
 from .resampling import _copy_particle
 
-BLOCK_FRACTION = 0.75
+# A site closer than this to a gas or solid particle gets no ghost. One spacing: at 0.75 d a
+# gas lattice offset by half a spacing from the sites interpenetrates the shell (density
+# +40 %, a quiet block explodes); at d the interface is slightly rarefied and, with the clamp,
+# pressure-free (tests/test_physical_model.py, the quiet block).
+BLOCK_FRACTION = 1.0
+# The ghosts move with the kernel-weighted gas velocity around them (Ghost SPH's extrapolated
+# air velocity), so a rising plume is not held under a lid of air at rest.
 GAS_VELOCITY_SHARE = 1.0
 _BLOCKED = 1
 _EMITTED = 2
@@ -171,6 +177,7 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
         f.Y[total] = 1.0
         f.solid[total] = GHOST
         f.rho[total] = rho0
+        f.vol[total] = c[K_MASS] / rho0
         f.p[total] = 0.0
         f.flame_nbr[total] = 0
         f.nbr_count[total] = 0

@@ -49,8 +49,9 @@ class ModelParameters:
                                 0.05, 1000.0)
     kinematic_viscosity_m2_s: float = _p(5e-4, "m^2/s", "viscosity nu = mu / rho_0", 0.0, 10.0)
     clamp_negative_pressure: bool = _p(True, "", "p = max(0, k (rho - rho_0)) against tensile "
-                                       "clumping at a free surface (the paper model's; the "
-                                       "physical model's ghost air leaves no free surface)")
+                                       "clumping at a free surface (both models: the ghost "
+                                       "shell is built a spacing away from the gas, so its "
+                                       "interface is slightly rarefied)")
     # --- flame extension (MODEL.md 2, paper 4.3-4.7) ---
     ambient_temperature_k: float = _p(300.0, "K", "T_amb of buoyancy and of new particles",
                                       1.0, 2000.0)
@@ -143,8 +144,7 @@ FIELDS = {f.name: f for f in dataclasses.fields(ModelParameters)}
 # calibration (its numbers unchanged; the dataclass's own), the physical model differs here.
 MODEL_DEFAULTS = {
     "paper": {},
-    "physical": {"clamp_negative_pressure": False, "gas_heat_capacity_j_kg_k": 1350.0,
-                 "min_flame_fuel": 0.005},
+    "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005},
 }
 DEFAULT_MODEL = "paper"
 

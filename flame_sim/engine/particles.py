@@ -23,7 +23,7 @@ Fields = namedtuple("Fields", [
     "T", "F", "Y",               # (cap,) float: temperature, fuel, oxidiser (physical model)
     "solid",                     # (cap,) int32: solid slot, GAS or GHOST
     # derived in each step, in the same order
-    "rho", "p",                  # (cap,) float
+    "rho", "p", "vol",           # (cap,) float: density, pressure, volume m / rho
     "acc", "normal",             # (cap, 3) float
     "flame_nbr",                 # (cap,) int32: flame neighbours, self included (5.2.2)
     "nbr_count",                 # (cap,) int32: gas and solid neighbours, self included (5.2.1)

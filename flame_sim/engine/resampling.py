@@ -154,6 +154,7 @@ def _copy_particle(f, src, dst):
     f.solid[dst] = f.solid[src]
     f.rho[dst] = f.rho[src]
     f.p[dst] = f.p[src]
+    f.vol[dst] = f.vol[src]
     f.flame_nbr[dst] = f.flame_nbr[src]
     f.nbr_count[dst] = f.nbr_count[src]
     f.source_w[dst] = f.source_w[src]
@@ -218,6 +219,7 @@ def apply(f, n, pending, proposals, limit, t_amb, rho0, drop_ghosts):
             f.acc[w, k] = 0.0
             f.normal[w, k] = 0.0
         f.rho[w] = rho0
+        f.vol[w] = 0.0  # set by the next density pass before any pair reads it
         f.p[w] = 0.0
         f.T[w] = t_amb
         f.F[w] = 0.0

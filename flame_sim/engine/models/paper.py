@@ -24,7 +24,7 @@ from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K
                       L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC,
                       M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import range_index, row_first_bucket, row_ranges
+from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS
 from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
                    pressure_state_equation, viscosity_force_pair)
@@ -34,15 +34,19 @@ from ..threads import PARALLEL
 
 # Pairs closer than this fraction of h carry no direction: gradient terms skip them.
 MIN_DISTANCE_FRACTION = 1e-6
-FASTMATH = {"nsz", "arcp", "contract", "reassoc"}  # no 'nnan'/'ninf': NaN must stay visible
+# All of LLVM's fast-math flags: the pair loops vectorise. A NaN state still shows in the
+# read-outs (statistics()['finite'] is computed by numpy, outside the compiled passes).
+FASTMATH = True
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def density_pass(s, f, n, cell, bucket_start, layout, c):
+def density_pass(s, f, n, cell, bucket_start, layout, c, counts=True):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
     at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
     except that burning ones count their neighbours for resampling (5.2.1). Counts flame
-    neighbours (5.2.2) while the pairs are visited. Returns (max gas density, max |v|)."""
+    neighbours (5.2.2) while the pairs are visited -- only with `counts`: resampling needs them
+    every few steps, and without them the sum is a branch-free loop. Returns (max gas
+    density, max |v|)."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -60,6 +64,7 @@ def density_pass(s, f, n, cell, bucket_start, layout, c):
         v2max = max(v2max, v2)
         if kind != GAS and not is_flame(s.T[i], s.F[i], t_ign, f_min):
             f.rho[i] = rho0
+            f.vol[i] = mass / rho0
             f.p[i] = 0.0
             f.flame_nbr[i] = 0
             f.nbr_count[i] = 0
@@ -73,45 +78,56 @@ def density_pass(s, f, n, cell, bucket_start, layout, c):
         for row in range(9):
             first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
             lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            len1 = hi1 - lo1
-            for t in range(len1 + hi2 - lo2):
-                j = range_index(t, lo1, len1, lo2)
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                if not counts:
+                    for j in range(lo, hi):
+                        r0 = xi0 - s.x[j, 0]
+                        r1 = xi1 - s.x[j, 1]
+                        r2 = xi2 - s.x[j, 2]
+                        acc += poly6(min(r0 * r0 + r1 * r1 + r2 * r2, h2), h2, c_poly6)
                     continue
-                acc += poly6(rr, h2, c_poly6)
-                count += 1
-                if is_flame(s.T[j], s.F[j], t_ign, f_min):
-                    flames += 1
+                for j in range(lo, hi):
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    acc += poly6(rr, h2, c_poly6)
+                    count += 1
+                    if is_flame(s.T[j], s.F[j], t_ign, f_min):
+                        flames += 1
         f.flame_nbr[i] = flames
         f.nbr_count[i] = count
         if kind == GAS:
             r = acc * mass
             f.rho[i] = r
+            f.vol[i] = mass / r
             f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
             rho_max = max(rho_max, r)
         else:
             f.rho[i] = rho0
+            f.vol[i] = mass / rho0
             f.p[i] = 0.0
     return rho_max, math.sqrt(v2max)
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
     """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
     2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
     (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
     particles, the drag toward the wind, and symplectic Euler. Reads the sorted state `s`,
     writes the new state into `f` (same order). Solids are not integrated (5.3): they move
-    with the velocity they were given; burning ones get their normal for resampling.
+    with the velocity they were given; burning ones get their normal for resampling. The
+    colour normals are computed only with `normals` (resampling needs them every few steps),
+    the diffusions only when a diffusivity is set (both tests are loop-invariant).
     Returns (max |a|, the diffusion operators' largest diagonals (visc, heat, fuel), heat
     released / (m c_p), heat and fuel gained from solids / m)."""
     h = c[K_H]
     h2 = h * h
-    mass = c[K_MASS]
     c_grad_poly6 = c[K_GRAD_POLY6]
     c_grad_spiky = c[K_GRAD_SPIKY]
     c_lapl = c[K_LAPL_VISC]
@@ -126,6 +142,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
     decay = wind_relaxation_factor(dt, c[K_TAU])
     r_min = MIN_DISTANCE_FRACTION * h
     mask = layout[0]
+    diffuse = k_h != 0.0 or k_f != 0.0
     a2max = 0.0
     dvisc = 0.0
     dheat = 0.0
@@ -136,7 +153,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
     for i in prange(n):
         kind = s.solid[i]
         is_gas = kind == GAS
-        burning = not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
         if not is_gas and not burning:
             for d in range(3):
                 f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
@@ -170,63 +187,67 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
         for row in range(9):
             first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
             lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            len1 = hi1 - lo1
-            for t in range(len1 + hi2 - lo2):
-                j = range_index(t, lo1, len1, lo2)
-                if j == i:
-                    continue
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
-                    continue
-                r = math.sqrt(rr)
-                vol_j = mass / f.rho[j]
-                g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                n0 += g * r0
-                n1 += g * r1
-                n2 += g * r2
-                if not is_gas:
-                    continue
-                solid_j = s.solid[j] != GAS
-                # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
-                # hard as the gas presses, although its own density is rho_0 by definition.
-                p_j = p_i if solid_j else f.p[j]
-                if r > r_min:
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r, h, c_grad_spiky))
-                    a0 += fp * r0
-                    a1 += fp * r1
-                    a2 += fp * r2
-                else:
-                    # Coincident particles have no direction to push apart along: a fixed axis
-                    # per pair, with opposite signs for i and j (momentum still balances).
-                    axis, sign = coincident_pair_axis(i, j)
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                    if axis == 0:
-                        a0 += fp * sign
-                    elif axis == 1:
-                        a1 += fp * sign
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                for j in range(lo, hi):
+                    if j == i:
+                        continue
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    r = math.sqrt(rr)
+                    vol_j = f.vol[j]
+                    if normals:
+                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                        n0 += g * r0
+                        n1 += g * r1
+                        n2 += g * r2
+                    if not is_gas:
+                        continue
+                    solid_j = s.solid[j] != GAS
+                    # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
+                    # hard as the gas presses, although its own density is rho_0 by definition.
+                    p_j = p_i if solid_j else f.p[j]
+                    if r > r_min:
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r, h, c_grad_spiky))
+                        a0 += fp * r0
+                        a1 += fp * r1
+                        a2 += fp * r2
                     else:
-                        a2 += fp * sign
-                lap = c_lapl * (h - r)
-                fv = viscosity_force_pair(mu, vol_j, lap)
-                a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                a2 += fv * (s.v[j, 2] - s.v[i, 2])
-                sum_visc += vol_j * lap
-                w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
-                fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
-                dT += heat
-                dF += fuel
-                sum_heat += vol_j * w
-                sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
-                if solid_j:
-                    from_solids_T += heat
-                    from_solids_F += fuel
+                        # Coincident particles have no direction to push apart along: a fixed axis
+                        # per pair, with opposite signs for i and j (momentum still balances).
+                        axis, sign = coincident_pair_axis(i, j)
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                        if axis == 0:
+                            a0 += fp * sign
+                        elif axis == 1:
+                            a1 += fp * sign
+                        else:
+                            a2 += fp * sign
+                    lap = c_lapl * (h - r)
+                    fv = viscosity_force_pair(mu, vol_j, lap)
+                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    sum_visc += vol_j * lap
+                    if not diffuse:
+                        continue
+                    w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                    heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
+                    fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
+                    dT += heat
+                    dF += fuel
+                    sum_heat += vol_j * w
+                    sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
+                    if solid_j:
+                        from_solids_T += heat
+                        from_solids_F += fuel
         f.normal[i, 0] = n0
         f.normal[i, 1] = n1
         f.normal[i, 2] = n2
@@ -300,10 +321,12 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
                 return STATUS_NEED_CAPACITY
         n = counters[C_N]
         dt, code = choose_dt(c, monitor, remaining)
+        resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max, vmax = density_pass(s, f, n, g.cell, g.bucket_start, layout, c)
+        rho_max, vmax = density_pass(s, f, n, g.cell, g.bucket_start, layout, c, resample)
         (amax, dvisc, dheat, dfuel, released, heat_solids,
-         fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+         fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
+                                             resample)
         ledger[L_HEAT_RELEASED] += mass * c[K_CP] * released
         ledger[L_HEAT_FROM_SOLIDS] += mass * c[K_CP] * heat_solids
         ledger[L_FUEL_FROM_SOLIDS] += mass * fuel_solids
@@ -319,7 +342,7 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         if code != 8:  # report the physical limit, not the shortened last step
             counters[C_DT_LIMIT] = code
         counters[C_STEPS] += 1
-        if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+        if resample:
             resampling.mark_deletions(f, n, math.inf, c[K_TIGNITE])
             counters[C_PROPOSALS] = resampling.propose_additions(
                 f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),

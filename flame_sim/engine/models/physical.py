@@ -33,7 +33,7 @@ from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, 
                       L_HEAT_FROM_SOLIDS, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
                       M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import range_index, row_first_bucket, row_ranges
+from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
 from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
                    pressure_state_equation, viscosity_force_pair)
@@ -73,6 +73,7 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
         f.source_id[i] = -1
         if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
             f.rho[i] = rho0
+            f.vol[i] = mass / rho0
             f.p[i] = 0.0
             f.flame_nbr[i] = 0
             f.nbr_count[i] = 0
@@ -88,37 +89,40 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
         for row in range(9):
             first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
             lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            len1 = hi1 - lo1
-            for t in range(len1 + hi2 - lo2):
-                j = range_index(t, lo1, len1, lo2)
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
-                    continue
-                w = poly6(rr, h2, c_poly6)
-                acc += w
-                kj = s.solid[j]
-                if kj == GHOST:
-                    continue
-                count += 1
-                if is_flame(s.T[j], s.F[j], t_ign, f_min):
-                    flames += 1
-                if kj >= 0 and source_of_slot[kj] >= 0:
-                    src_w += w
-                    src = source_of_slot[kj]
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                for j in range(lo, hi):
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    w = poly6(rr, h2, c_poly6)
+                    acc += w
+                    kj = s.solid[j]
+                    if kj == GHOST:
+                        continue
+                    count += 1
+                    if is_flame(s.T[j], s.F[j], t_ign, f_min):
+                        flames += 1
+                    if kj >= 0 and source_of_slot[kj] >= 0:
+                        src_w += w
+                        src = source_of_slot[kj]
         f.flame_nbr[i] = flames
         f.nbr_count[i] = count
         if kind == GAS:
             r = acc * mass
             f.rho[i] = r
+            f.vol[i] = mass / r
             f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
             f.source_w[i] = src_w
             f.source_id[i] = src
             rho_max = max(rho_max, r)
         else:
             f.rho[i] = rho0
+            f.vol[i] = mass / rho0
             f.p[i] = 0.0
     return rho_max
 
@@ -212,69 +216,70 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
         for row in range(9):
             first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
             lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            len1 = hi1 - lo1
-            for t in range(len1 + hi2 - lo2):
-                j = range_index(t, lo1, len1, lo2)
-                if j == i:
-                    continue
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
-                    continue
-                kj = s.solid[j]
-                r = math.sqrt(rr)
-                vol_j = mass / f.rho[j]
-                if kj != GHOST:  # the normal points into the gas and solids, not the air
-                    g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                    n0 += g * r0
-                    n1 += g * r1
-                    n2 += g * r2
-                if not is_gas:
-                    continue
-                if kj == GHOST:
-                    p_j = 0.0
-                elif kj >= 0:
-                    p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
-                else:
-                    p_j = f.p[j]
-                if r > r_min:
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r, h, c_grad_spiky))
-                    a0 += fp * r0
-                    a1 += fp * r1
-                    a2 += fp * r2
-                else:
-                    axis, sign = coincident_pair_axis(i, j)
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                    if axis == 0:
-                        a0 += fp * sign
-                    elif axis == 1:
-                        a1 += fp * sign
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                for j in range(lo, hi):
+                    if j == i:
+                        continue
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    kj = s.solid[j]
+                    r = math.sqrt(rr)
+                    vol_j = f.vol[j]
+                    if kj != GHOST:  # the normal points into the gas and solids, not the air
+                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                        n0 += g * r0
+                        n1 += g * r1
+                        n2 += g * r2
+                    if not is_gas:
+                        continue
+                    if kj == GHOST:
+                        p_j = 0.0
+                    elif kj >= 0:
+                        p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
                     else:
-                        a2 += fp * sign
-                lap = c_lapl * (h - r)
-                fv = viscosity_force_pair(mu, vol_j, lap)
-                a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                a2 += fv * (s.v[j, 2] - s.v[i, 2])
-                sum_visc += vol_j * lap
-                if kj == GHOST:
-                    continue  # the air shell exchanges momentum only (zero scalar flux)
-                vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
-                w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                heat = k_h * w * (s.T[j] - T_i)
-                dT += heat
-                sum_heat += w
-                if kj >= 0:
-                    from_solids += heat
-                    continue  # solids exchange heat only: fuel comes from the source rate
-                kf_ij = k_f * 0.5 * (T_i + s.T[j])
-                dF += kf_ij * w * (s.F[j] - F_i)
-                dY += k_h * w * (s.Y[j] - Y_i)
-                sum_fuel += kf_ij * w
+                        p_j = f.p[j]
+                    if r > r_min:
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r, h, c_grad_spiky))
+                        a0 += fp * r0
+                        a1 += fp * r1
+                        a2 += fp * r2
+                    else:
+                        axis, sign = coincident_pair_axis(i, j)
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                        if axis == 0:
+                            a0 += fp * sign
+                        elif axis == 1:
+                            a1 += fp * sign
+                        else:
+                            a2 += fp * sign
+                    lap = c_lapl * (h - r)
+                    fv = viscosity_force_pair(mu, vol_j, lap)
+                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    sum_visc += vol_j * lap
+                    if kj == GHOST:
+                        continue  # the air shell exchanges momentum only (zero scalar flux)
+                    vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
+                    w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                    heat = k_h * w * (s.T[j] - T_i)
+                    dT += heat
+                    sum_heat += w
+                    if kj >= 0:
+                        from_solids += heat
+                        continue  # solids exchange heat only: fuel comes from the source rate
+                    kf_ij = k_f * 0.5 * (T_i + s.T[j])
+                    dF += kf_ij * w * (s.F[j] - F_i)
+                    dY += k_h * w * (s.Y[j] - Y_i)
+                    sum_fuel += kf_ij * w
         f.normal[i, 0] = n0
         f.normal[i, 1] = n1
         f.normal[i, 2] = n2
