@@ -40,6 +40,7 @@ class FixedCloud:
         self.mass = lattice_mass(ModelParameters(particle_spacing_m=spacing,
                                                  smoothing_ratio=ratio))
         n = len(x)
+        self.n = n
         zeros = np.zeros(n)
         first = evaluate_passes(x, np.zeros((n, 3)), zeros + 300.0, zeros, self.mass, self.h)
         self.order = first["order"]

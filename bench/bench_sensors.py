@@ -235,6 +235,10 @@ def main(argv=None):
     text = "\n".join(lines) + "\n"
     (out / "sensors_summary.txt").write_text(text)
     print(text)
+    sys.path.insert(0, str(REPO / "bench"))
+    from provenance import stamp
+    stamp(out, "sensors", [out / "sensors_cost.csv", out / "sensors_node.csv",
+                           out / "sensors_summary.txt"], args.quick)
 
 
 if __name__ == "__main__":

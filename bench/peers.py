@@ -1,6 +1,8 @@
-"""The engine's plain WCSPH step against SPlisHSPlasH's WCSPH (pysplishsplash 2.19 from PyPI)
-on the same dam-break block at about 2.5k, 10k and 50k fluid particles, on the same machine in
-one run: particle-steps per second and their ratio (issue 5, 'Against the peers').
+"""The engine's plain WCSPH step against the project's numba yardstick (../shared/peers, run by
+bench/yardstick.py on its own dam break, one thread and two, interleaved; issue 9), the candle
+at the paper's resolution, and optionally SPlisHSPlasH's WCSPH (pysplishsplash 2.19 from PyPI,
+FLAME_SIM_BENCH_SPLISHSPLASH=1) on the same dam-break block at about 2.5k, 10k and 50k fluid
+particles: particle-steps per second and their ratio.
 
 The engine has no gravity: the block is cold gas (T = 200 K below T_amb = 300 K) and the
 buoyancy term k_buo (T - T_amb) with k_buo = 0.098 gives g = 9.8 m/s^2 downward; a box solid is
@@ -146,46 +148,61 @@ def run_engine(n_target, steps, warm=5):
             "finite": sim.statistics()["finite"]}
 
 
-def run(out: Path, quick: bool = False):
-    out = Path(out)
-    sizes = [(500, 10)] if quick else [(2500, 200), (10000, 60), (50000, 15)]
+def run_splishsplash(sizes):
+    """SPlisHSPlasH WCSPH on its own dam break (opt-in: FLAME_SIM_BENCH_SPLISHSPLASH=1)."""
     reason = ensure_peer()
     rows = []
     for n, steps in sizes:
         eng = run_engine(n, steps)
-        rows.append({"solver": "flame_sim plain WCSPH", "target": n, **eng,
-                     "particle_steps_per_s": eng["particles"] * steps / eng["wall_s"]})
-        print(rows[-1], flush=True)
-        if reason:
-            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, "error": reason})
-            continue
-        peer, err = run_peer(n, steps)
-        if peer is None:
-            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, "error": err})
-        else:
-            rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, **peer,
-                         "particle_steps_per_s": peer["particles"] * peer["steps"]
-                         / peer["wall_s"]})
-        print(rows[-1], flush=True)
-    for r in rows:
-        if r["solver"].startswith("flame_sim"):
-            p = [x for x in rows if x["target"] == r["target"] and x is not r
-                 and "particle_steps_per_s" in x]
-            if p:
-                r["ratio_engine_over_peer"] = r["particle_steps_per_s"] / p[0][
-                    "particle_steps_per_s"]
-    files = [write_csv(out / "peers.csv", rows)]
+        rows.append({"solver": "flame_sim plain WCSPH (SPlisHSPlasH scene)", "target": n,
+                     **eng, "particle_steps_per_s": eng["particles"] * steps / eng["wall_s"]})
+        peer, err = (None, reason) if reason else run_peer(n, steps)
+        rows.append({"solver": "SPlisHSPlasH WCSPH", "target": n, **(peer or {"error": err})})
+        if peer:
+            rows[-1]["particle_steps_per_s"] = peer["particles"] * peer["steps"] / peer["wall_s"]
+    return rows
+
+
+def run(out: Path, quick: bool = False):
+    """The numba yardstick of ../shared/peers against flame_sim on its dam break, 1 and 2
+    threads, interleaved (bench/yardstick.py); the candle at the paper's resolution, both
+    models, 1 and 2 threads; SPlisHSPlasH only on request."""
+    import yardstick
+    out = Path(out)
+    if quick:
+        rows = []
+        for side, cmd in (("yardstick", yardstick.yardstick_cmd),
+                          ("flame_sim", yardstick.engine_cmd)):
+            rec = yardstick.run_child(cmd(2744, 1, 3, 2, 1), yardstick.child_env(side, 1))
+            rows.append({"n": 2744, "round": 0, "threads": 1, "side": side,
+                         "pst_per_s": rec["pst_per_s"], "loadavg": rec.get("loadavg", "")})
+        candles = []
+    else:
+        rows = yardstick.run(out)
+        candles = yardstick.run_candles()
+    files = [write_csv(out / "peers.csv", rows),
+             write_csv(out / "peers_ratios.csv", yardstick.ratios(rows))]
+    if candles:
+        files.append(write_csv(out / "peers_candle.csv", candles))
+    if os.environ.get("FLAME_SIM_BENCH_SPLISHSPLASH") and not quick:
+        files.append(write_csv(out / "peers_splishsplash.csv",
+                               run_splishsplash([(2500, 200), (10000, 60), (50000, 15)])))
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
-    for solver, mk in (("flame_sim plain WCSPH", "o-"), ("SPlisHSPlasH WCSPH", "s-")):
-        r = [x for x in rows if x["solver"] == solver and "particle_steps_per_s" in x]
-        ax.plot([x["particles"] for x in r], [x["particle_steps_per_s"] / 1e6 for x in r], mk,
-                label=solver)
+    ratios = yardstick.ratios(rows)
+    for threads, mk in ((1, "o-"), (2, "s-")):
+        r = [x for x in ratios if x["threads"] == threads]
+        if not r:
+            continue
+        ax.plot([x["n"] for x in r], [x["flame_sim_M"] for x in r], mk, color="C1",
+                label=f"flame_sim, {threads} thread(s)")
+        ax.plot([x["n"] for x in r], [x["yardstick_M"] for x in r], mk, color="C0",
+                label=f"numba yardstick, {threads} thread(s)")
     ax.set_xscale("log")
-    ax.set_xlabel("fluid particles")
-    ax.set_ylabel("M particle-steps / s (2 cores)")
-    ax.set_title("dam-break block, side by side")
-    ax.legend()
+    ax.set_xlabel("fluid particles (dam break of ../shared/peers)")
+    ax.set_ylabel("M particle-steps / s")
+    ax.set_title("plain WCSPH, side by side (float64)")
+    ax.legend(fontsize=7)
     files.append(save_figure(fig, out / "peers.png"))
     return stamp(out, "peers", files, quick)
 

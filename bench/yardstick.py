@@ -120,6 +120,59 @@ def engine_child(n, steps, repeats, warmup):
              "finite": bool(stats["finite"]), "solid_particles": sim.n_solid})
 
 
+def candle_child(model, spacing, warmup_s, measure_s):
+    """The candle at the paper's resolution, frame by frame (30 Hz), headless: real-time factor
+    and particle-steps per second of gas and solids (ghost air counted apart)."""
+    sys.path.insert(0, str(PEERS))
+    import numpy as np
+    import peers_common as pc
+    from flame_sim.engine.config import load_scene
+    from flame_sim.engine.simulation import Simulation
+    from flame_sim.engine.threads import ENGINE_THREADS
+
+    sim = Simulation(load_scene("candle", {"model": model, "particle_spacing_m": spacing,
+                                           "max_particles": 60000}))
+    sim.advance(warmup_s)
+    wall0, steps0 = sim.loop_wall_s, sim.steps
+    counts, ghosts = [], []
+    while sim.time < warmup_s + measure_s - 1e-9:
+        sim.advance(min(1 / 30, warmup_s + measure_s - sim.time))
+        counts.append(sim.n - sim.n_ghosts)
+        ghosts.append(sim.n_ghosts)
+    wall = sim.loop_wall_s - wall0
+    steps = sim.steps - steps0
+    st = sim.statistics()
+    pc.emit({"engine": "flame_sim", "scene": "candle", "model": model, "spacing_m": spacing,
+             "threads": ENGINE_THREADS, "real_time_factor": measure_s / wall,
+             "particles": float(np.mean(counts)), "ghosts": float(np.mean(ghosts)),
+             "steps": steps, "mean_dt_s": measure_s / steps,
+             "pst_per_s": float(np.mean(counts) + np.mean(ghosts)) * steps / wall,
+             "flame_height_m": st["flame_height_m"], "finite": bool(st["finite"])})
+
+
+def candle_cmd(model, spacing, warmup_s, measure_s):
+    return [sys.executable, str(Path(__file__).resolve()), "--candle", model, str(spacing),
+            str(warmup_s), str(measure_s)]
+
+
+def run_candles(quick: bool = False):
+    """The candle at 1.45 mm (about 2,800 particles in the paper model), both models, one
+    thread and two, interleaved."""
+    rows = []
+    warm, measure, rounds = (0.2, 0.2, 1) if quick else (0.5, 1.0, 2)
+    for r in range(rounds):
+        for model in ("paper", "physical"):
+            for threads in (1, 2):
+                rec = run_child(candle_cmd(model, 0.00145, warm, measure),
+                                child_env("flame_sim", threads))
+                rec["round"] = r
+                rows.append(rec)
+                print(f"candle {model} threads {threads}: RTF {rec['real_time_factor']:.2f}, "
+                      f"{rec['particles']:.0f} particles + {rec['ghosts']:.0f} ghosts, "
+                      f"dt {rec['mean_dt_s'] * 1e3:.3f} ms", flush=True)
+    return rows
+
+
 def run(out: Path, quick: bool = False):
     sizes = [2744, 10648] if quick else [2744, 10648, 50653]
     steps, repeats, warmup, rounds = (10, 3, 5, 1) if quick else (40, 5, 20, 3)
@@ -157,7 +210,11 @@ def ratios(rows):
 
 
 if __name__ == "__main__":
-    if "--child" in sys.argv:
+    if "--candle" in sys.argv:
+        k = sys.argv.index("--candle")
+        candle_child(sys.argv[k + 1], float(sys.argv[k + 2]), float(sys.argv[k + 3]),
+                     float(sys.argv[k + 4]))
+    elif "--child" in sys.argv:
         import argparse
         p = argparse.ArgumentParser()
         p.add_argument("--child", action="store_true")

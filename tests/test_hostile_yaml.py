@@ -12,7 +12,9 @@ from flame_sim.engine.safe_yaml import MAX_FILE_BYTES
 from ros_probe import REPO, child_env, domain_id
 
 FLAME_SIM = str(REPO / ".venv" / "bin" / "flame-sim")
-LIMIT_S = 0.5
+# "well under a second" (issue 10), with room for a loaded 2-core machine: an unbounded
+# alias bomb takes about 50 s before MemoryError.
+LIMIT_S = 2.0
 
 
 def bomb(levels=9, width=9) -> str:

@@ -396,12 +396,19 @@ def test_start_up_values_namespace_and_sigterm(tmp_path):
         res = probe.call(get, GetParameters.Request(names=["cfl_number", "sound_speed_m_s",
                                                            "scene"]))
         assert [parameter_value_to_python(v) for v in res.values] == [0.2, 20.0, "candle"]
-        # the engine got both: its acoustic dt is at most C h / c = 0.2 * 6 mm / (20 m/s)
+        # the engine got both: its dt is at most the acoustic C h / c = 0.2 * 6 mm / (20 m/s)
+        # while pressure acts, else the advective C h / |v|max (README 'Time step')
         diag = probe.wait_for(lambda: probe.diagnostics and float(
             probe.diagnostics[-1].get("/robot1/flame_sim: simulation", {}).get("dt_s", 0)) > 0
             and probe.diagnostics[-1]["/robot1/flame_sim: simulation"], 30.0,
             "a dt in /diagnostics")
-        assert float(diag["dt_s"]) <= 0.2 * 0.006 / 20.0 * 1.001
+        acoustic = 0.2 * 0.006 / 20.0
+        if diag["dt_limit"] == "acoustic":
+            assert float(diag["dt_s"]) <= acoustic * 1.001
+        else:
+            assert diag["dt_limit"] in ("advective", "growth", "fuel", "heat", "viscous",
+                                        "force", "end_of_interval")
+            assert float(diag["dt_s"]) > acoustic  # the rarefied cloud: pressure does not act
         assert stop(proc, signal.SIGTERM) == 0
         assert "shutting down" in (tmp_path / "term.log").read_text()
     finally:

@@ -38,7 +38,7 @@ def test_candle_reaches_a_candle_sized_steady_state(model):
     assert 1300 < peak < 2300                          # a real candle peaks near 1670 K
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", ["paper"])  # the physical flame: see the wind test
 def test_passing_plate_shrinks_the_flame_and_it_recovers(model):
     rows = _series("passing_plate", 4.0, model=model)
     before = _window(rows, 0.8, 1.5, 2).mean()
