@@ -1,0 +1,89 @@
+"""The time-step limits (issue 9): which limit binds, and the diffusion limit against the
+spectrum of the discrete operator it bounds."""
+import numpy as np
+import pytest
+
+from engine_helpers import QUIET, scene
+from flame_sim.engine import layout as lay
+from flame_sim.engine.model import ModelParameters
+from flame_sim.engine.simulation import (Simulation, coefficient_vector, lattice_diagonals,
+                                         lattice_mass)
+from flame_sim.engine.step import choose_dt
+
+
+def _operator(x, h, vol, kind):
+    """Dense matrix L of dT/dt = L T for the paper's weights on cloud x (per unit k)."""
+    d = np.sqrt(((x[:, None] - x[None]) ** 2).sum(-1))
+    c = [315 / (64 * np.pi * h ** 9), -945 / (32 * np.pi * h ** 9), 0.0, 45 / (np.pi * h ** 6)]
+    inside = (d < h) & (d > 0)
+    if kind == "brookshaw":
+        q = h * h - d * d
+        w = -2 * c[1] * q * q * d * d / (d * d + 0.01 * h * h)
+    else:
+        w = c[3] * (h - d)
+    L = np.where(inside, vol * w, 0.0)
+    L[np.diag_indices_from(L)] = -L.sum(1)
+    return L
+
+
+@pytest.mark.parametrize("kind", ["mueller", "brookshaw"])
+def test_lattice_diffusion_limit_lies_inside_the_operators_stable_region(kind):
+    p = ModelParameters(particle_spacing_m=0.003, laplacian=kind)
+    m = lattice_mass(p)
+    diag, _ = lattice_diagonals(p, m)
+    d, h = p.particle_spacing_m, p.support_radius_m
+    side = np.arange(9) * d
+    x = np.stack(np.meshgrid(side, side, side, indexing="ij"), -1).reshape(-1, 3)
+    L = _operator(x, h, m / p.rest_density_kg_m3, kind)
+    lam = np.linalg.eigvalsh(0.5 * (L + L.T)).min()  # most negative eigenvalue
+    dt = 1.0 / diag                                    # the limit, per unit diffusivity
+    assert dt * -lam <= 2.0                            # explicit Euler is stable there
+    assert dt * -lam > 0.8                             # and the bound is not far too tight
+    # the maximum principle: every update a convex combination (interior rows sum to diag)
+    interior = np.abs(x - x.mean(0)).max(1) < 2 * d
+    assert np.all(1.0 + dt * np.diag(L)[interior] >= -1e-9)
+
+
+def _coefficients(**over):
+    p = ModelParameters(**over)
+    return p, coefficient_vector(p, lattice_mass(p))
+
+
+def test_acoustic_limit_only_while_pressure_acts():
+    p, c = _coefficients()
+    monitor = np.zeros(lay.M_COUNT)
+    monitor[lay.M_VMAX] = 0.5
+    monitor[lay.M_RHO_MAX] = p.rest_density_kg_m3          # compressed somewhere: acoustic
+    dt, code = choose_dt(c, monitor, 1.0)
+    h = p.support_radius_m
+    assert lay.DT_LIMITS[code] == "acoustic"
+    assert dt == pytest.approx(p.cfl_number * h / (p.sound_speed_m_s + 0.5))
+    monitor[lay.M_RHO_MAX] = 0.7 * p.rest_density_kg_m3    # rarefied, clamped: no pressure
+    dt2, code2 = choose_dt(c, monitor, 1.0)
+    assert lay.DT_LIMITS[code2] in ("advective", "viscous", "heat", "fuel", "max_dt")
+    assert dt2 > dt
+
+
+def test_no_reaction_limit_and_growth_is_bounded():
+    p, c = _coefficients()
+    monitor = np.zeros(lay.M_COUNT)
+    monitor[lay.M_TMAX] = 2000.0
+    monitor[lay.M_RHO_MAX] = 0.5 * p.rest_density_kg_m3
+    free, _ = choose_dt(c, monitor, 1.0)
+    monitor[lay.T_DT] = 1e-5
+    dt, code = choose_dt(c, monitor, 1.0)
+    assert dt == pytest.approx(1.25e-5) and lay.DT_LIMITS[code] == "growth"
+    assert free > 1e-4  # a hot, fuelled cloud: the reaction sets no limit
+
+
+def test_adaptive_step_keeps_diffusion_bounded_on_a_disordered_cloud():
+    over = dict(QUIET, heat_diffusivity_k_h=3e-3)  # 10x the default: the heat limit binds
+    sim = Simulation(scene(over, gas_block={"center": [0, 0, 0], "size": [0.03] * 3}))
+    n = sim.n
+    rng = np.random.default_rng(1)
+    sim.fields.x[:n] += rng.uniform(-0.3, 0.3, (n, 3)) * sim.params.particle_spacing_m
+    sim.fields.T[:n] = rng.uniform(300.0, 1500.0, n)
+    sim.advance(0.02)
+    T = sim.fields.T[:sim.n]
+    assert sim.statistics()["dt_limit"] in ("heat", "growth", "end_of_interval")
+    assert T.min() >= 300.0 - 1e-6 and T.max() <= 1500.0 + 1e-6  # maximum principle held
