@@ -64,10 +64,13 @@ def mccaffrey(z_star, q_kw):
 
 
 def burner_data(fuel, side):
+    """The burner at a fuel load (the paper model's fixed F; the physical model's source rate
+    scales with it: heat_release_w of the scene times the load, per unit area as at 10 cm)."""
     data = yaml.safe_load(scene_path("burner").read_text())
     for s in data["solids"]:
         if s["name"] == "burner":
             s["fuel"] = fuel
+            s["heat_release_w"] = s.get("heat_release_w", 0.0) * fuel * (side / 0.10) ** 2
             s["size"] = [side, side, s["size"][2]]
         if s["name"] == "base":
             s["size"] = [side + 0.02, side + 0.02, s["size"][2]]

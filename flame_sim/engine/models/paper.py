@@ -114,12 +114,21 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, counts=True):
     return rho_max, math.sqrt(v2max)
 
 
+# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
+# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
+# compiles in parallel but runs at half the speed per particle (measured on the dam break).
 @njit(cache=True, fastmath=FASTMATH)
-def _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, normals=True):
-    """The loop body of force_integrate_pass for particle i, returning its share of the
-    reductions (kept out of the parallel loop, whose parfor analysis in numba 0.68
-    recursed without end on it)."""
-
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+    """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
+    2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
+    (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
+    particles, the drag toward the wind, and symplectic Euler. Reads the sorted state `s`,
+    writes the new state into `f` (same order). Solids are not integrated (5.3): they move
+    with the velocity they were given; burning ones get their normal for resampling. The
+    colour normals are computed only with `normals` (resampling needs them every few steps),
+    the diffusions only when a diffusivity is set (both tests are loop-invariant).
+    Returns (max |a|, the diffusion operators' largest diagonals (visc, heat, fuel), heat
+    released / (m c_p), heat and fuel gained from solids / m)."""
     h = c[K_H]
     h2 = h * h
     c_grad_poly6 = c[K_GRAD_POLY6]
@@ -144,182 +153,152 @@ def _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, normals=Tru
     released = 0.0
     heat_solids = 0.0
     fuel_solids = 0.0
-    kind = s.solid[i]
-    is_gas = kind == GAS
-    burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
-    if not is_gas and not burning:
-        for d in range(3):
-            f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-            f.v[i, d] = s.v[i, d]
-            f.acc[i, d] = 0.0
-            f.normal[i, d] = 0.0
-        f.T[i] = s.T[i]
-        f.F[i] = s.F[i]
-        f.Y[i] = s.Y[i]
-        f.solid[i] = kind
-        return (a2max, dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
-    xi0 = s.x[i, 0]
-    xi1 = s.x[i, 1]
-    xi2 = s.x[i, 2]
-    p_i = f.p[i]
-    T_i = s.T[i]
-    F_i = s.F[i]
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    n0 = 0.0
-    n1 = 0.0
-    n2 = 0.0
-    dT = 0.0
-    dF = 0.0
-    sum_visc = 0.0
-    sum_heat = 0.0
-    sum_fuel = 0.0
-    from_solids_T = 0.0
-    from_solids_F = 0.0
-    for row in range(9):
-        first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
-        lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-        for piece in range(2):  # the second piece is empty unless the table wraps
-            lo = lo1 if piece == 0 else lo2
-            hi = hi1 if piece == 0 else hi2
-            for j in range(lo, hi):
-                if j == i:
-                    continue
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
-                    continue
-                r = math.sqrt(rr)
-                vol_j = f.vol[j]
-                if normals:
-                    g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                    n0 += g * r0
-                    n1 += g * r1
-                    n2 += g * r2
-                if not is_gas:
-                    continue
-                solid_j = s.solid[j] != GAS
-                # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
-                # hard as the gas presses, although its own density is rho_0 by definition.
-                p_j = p_i if solid_j else f.p[j]
-                if r > r_min:
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r, h, c_grad_spiky))
-                    a0 += fp * r0
-                    a1 += fp * r1
-                    a2 += fp * r2
-                else:
-                    # Coincident particles have no direction to push apart along: a fixed axis
-                    # per pair, with opposite signs for i and j (momentum still balances).
-                    axis, sign = coincident_pair_axis(i, j)
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                    if axis == 0:
-                        a0 += fp * sign
-                    elif axis == 1:
-                        a1 += fp * sign
-                    else:
-                        a2 += fp * sign
-                lap = c_lapl * (h - r)
-                fv = viscosity_force_pair(mu, vol_j, lap)
-                a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                a2 += fv * (s.v[j, 2] - s.v[i, 2])
-                sum_visc += vol_j * lap
-                if not diffuse:
-                    continue
-                w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
-                fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
-                dT += heat
-                dF += fuel
-                sum_heat += vol_j * w
-                sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
-                if solid_j:
-                    from_solids_T += heat
-                    from_solids_F += fuel
-    f.normal[i, 0] = n0
-    f.normal[i, 1] = n1
-    f.normal[i, 2] = n2
-    if not is_gas:  # a burning solid: only its normal
-        for d in range(3):
-            f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-            f.v[i, d] = s.v[i, d]
-            f.acc[i, d] = 0.0
-        f.T[i] = T_i
-        f.F[i] = F_i
-        f.Y[i] = s.Y[i]
-        f.solid[i] = kind
-        return (a2max, dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
-    inv_rho = 1.0 / f.rho[i]
-    a0 *= inv_rho
-    a1 *= inv_rho
-    a2 *= inv_rho
-    f.acc[i, 0] = a0
-    f.acc[i, 1] = a1
-    f.acc[i, 2] = a2
-    a2 += buoyancy_acceleration(T_i, t_amb, c[K_BUO])
-    a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
-    dvisc = max(dvisc, nu * sum_visc)
-    dheat = max(dheat, k_h * sum_heat)
-    dfuel = max(dfuel, k_f * sum_fuel)
-    heat_solids += from_solids_T * dt
-    fuel_solids += from_solids_F * dt
-    v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
-    v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
-    v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
-    f.v[i, 0] = v0
-    f.v[i, 1] = v1
-    f.v[i, 2] = v2
-    f.x[i, 0] = xi0 + v0 * dt
-    f.x[i, 1] = xi1 + v1 * dt
-    f.x[i, 2] = xi2 + v2 * dt
-    temp = max(T_i + dT * dt, 1.0)
-    fuel_now = max(F_i + dF * dt, 0.0)
-    if is_flame(T_i, F_i, t_ign, f_min):
-        burnt = paper_reaction_burnt(temp, fuel_now, c[K_KRS], c[K_KCF], c[K_KPT], dt)
-        fuel_now -= burnt
-        rise = burnt * c[K_KPT] / c[K_KCF]
-        temp += rise
-        released += rise
-    f.T[i] = temp
-    f.F[i] = fuel_now
-    f.Y[i] = s.Y[i]
-    f.solid[i] = kind
-    return (a2max, dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
-
-
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
-    """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
-    2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
-    (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
-    particles, the drag toward the wind, and symplectic Euler. Reads the sorted state `s`,
-    writes the new state into `f` (same order). Solids are not integrated (5.3): they move
-    with the velocity they were given; burning ones get their normal for resampling. The
-    colour normals are computed only with `normals` (resampling needs them every few steps),
-    the diffusions only when a diffusivity is set (both tests are loop-invariant).
-    Returns (max |a|, the diffusion operators' largest diagonals (visc, heat, fuel), heat
-    released / (m c_p), heat and fuel gained from solids / m)."""
-    a2max = 0.0
-    dvisc = 0.0
-    dheat = 0.0
-    dfuel = 0.0
-    released = 0.0
-    heat_solids = 0.0
-    fuel_solids = 0.0
     for i in prange(n):
-        r = _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, normals=True)
-        a2max = max(a2max, r[0])
-        dvisc = max(dvisc, r[1])
-        dheat = max(dheat, r[2])
-        dfuel = max(dfuel, r[3])
-        released += r[4]
-        heat_solids += r[5]
-        fuel_solids += r[6]
+        kind = s.solid[i]
+        is_gas = kind == GAS
+        burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        if not is_gas and not burning:
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+                f.normal[i, d] = 0.0
+            f.T[i] = s.T[i]
+            f.F[i] = s.F[i]
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        p_i = f.p[i]
+        T_i = s.T[i]
+        F_i = s.F[i]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        dT = 0.0
+        dF = 0.0
+        sum_visc = 0.0
+        sum_heat = 0.0
+        sum_fuel = 0.0
+        from_solids_T = 0.0
+        from_solids_F = 0.0
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                for j in range(lo, hi):
+                    if j == i:
+                        continue
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    r = math.sqrt(rr)
+                    vol_j = f.vol[j]
+                    if normals:
+                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                        n0 += g * r0
+                        n1 += g * r1
+                        n2 += g * r2
+                    if not is_gas:
+                        continue
+                    solid_j = s.solid[j] != GAS
+                    # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
+                    # hard as the gas presses, although its own density is rho_0 by definition.
+                    p_j = p_i if solid_j else f.p[j]
+                    if r > r_min:
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r, h, c_grad_spiky))
+                        a0 += fp * r0
+                        a1 += fp * r1
+                        a2 += fp * r2
+                    else:
+                        # Coincident particles have no direction to push apart along: a fixed axis
+                        # per pair, with opposite signs for i and j (momentum still balances).
+                        axis, sign = coincident_pair_axis(i, j)
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                        if axis == 0:
+                            a0 += fp * sign
+                        elif axis == 1:
+                            a1 += fp * sign
+                        else:
+                            a2 += fp * sign
+                    lap = c_lapl * (h - r)
+                    fv = viscosity_force_pair(mu, vol_j, lap)
+                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    sum_visc += vol_j * lap
+                    if not diffuse:
+                        continue
+                    w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                    heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
+                    fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
+                    dT += heat
+                    dF += fuel
+                    sum_heat += vol_j * w
+                    sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
+                    if solid_j:
+                        from_solids_T += heat
+                        from_solids_F += fuel
+        f.normal[i, 0] = n0
+        f.normal[i, 1] = n1
+        f.normal[i, 2] = n2
+        if not is_gas:  # a burning solid: only its normal
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+            f.T[i] = T_i
+            f.F[i] = F_i
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        inv_rho = 1.0 / f.rho[i]
+        a0 *= inv_rho
+        a1 *= inv_rho
+        a2 *= inv_rho
+        f.acc[i, 0] = a0
+        f.acc[i, 1] = a1
+        f.acc[i, 2] = a2
+        a2 += buoyancy_acceleration(T_i, t_amb, c[K_BUO])
+        a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
+        dvisc = max(dvisc, nu * sum_visc)
+        dheat = max(dheat, k_h * sum_heat)
+        dfuel = max(dfuel, k_f * sum_fuel)
+        heat_solids += from_solids_T * dt
+        fuel_solids += from_solids_F * dt
+        v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
+        v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
+        v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
+        f.v[i, 0] = v0
+        f.v[i, 1] = v1
+        f.v[i, 2] = v2
+        f.x[i, 0] = xi0 + v0 * dt
+        f.x[i, 1] = xi1 + v1 * dt
+        f.x[i, 2] = xi2 + v2 * dt
+        temp = max(T_i + dT * dt, 1.0)
+        fuel_now = max(F_i + dF * dt, 0.0)
+        if is_flame(T_i, F_i, t_ign, f_min):
+            burnt = paper_reaction_burnt(temp, fuel_now, c[K_KRS], c[K_KCF], c[K_KPT], dt)
+            fuel_now -= burnt
+            rise = burnt * c[K_KPT] / c[K_KCF]
+            temp += rise
+            released += rise
+        f.T[i] = temp
+        f.F[i] = fuel_now
+        f.Y[i] = s.Y[i]
+        f.solid[i] = kind
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
 
 

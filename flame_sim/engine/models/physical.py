@@ -139,12 +139,19 @@ def source_shares(f, n, sources):
             sources.total[k] += f.source_w[i]
 
 
+# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
+# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
+# compiles in parallel but runs at half the speed per particle (measured on the dam break).
 @njit(cache=True, fastmath=FASTMATH)
-def _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, sources):
-    """The loop body of force_integrate_pass for particle i, returning its share of the
-    reductions (kept out of the parallel loop, whose parfor analysis in numba 0.68
-    recursed without end on it)."""
-
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
+    """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
+    walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
+    normal of gas and solids, and the conservative exchange of heat (with gas and solids),
+    fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
+    the fuel of the sources (sources.rate kg/s, sources.total weight) and the reaction in closed
+    form. Ghost air and solids move with their velocity. Returns (max |a|, the operators'
+    largest diagonals (visc, heat, fuel), released heat / (m c_p), heat from solids / m, fuel
+    injected / m, fuel burnt / m, fuel short / m)."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -173,199 +180,167 @@ def _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, sources):
     injected = 0.0
     burnt_total = 0.0
     short = 0.0
-    kind = s.solid[i]
-    is_gas = kind == GAS
-    burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
-    if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
-        for d in range(3):
-            f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-            f.v[i, d] = s.v[i, d]
-            f.acc[i, d] = 0.0
-            f.normal[i, d] = 0.0
-        f.T[i] = s.T[i]
-        f.F[i] = s.F[i]
-        f.Y[i] = s.Y[i]
-        f.solid[i] = kind
-        return (a2max, dvisc, dheat, dfuel, released, heat_solids, injected, burnt_total, short)
-    xi0 = s.x[i, 0]
-    xi1 = s.x[i, 1]
-    xi2 = s.x[i, 2]
-    p_i = f.p[i]
-    rho_i = f.rho[i]
-    T_i = s.T[i]
-    F_i = s.F[i]
-    Y_i = s.Y[i]
-    a0 = 0.0
-    a1 = 0.0
-    a2 = 0.0
-    n0 = 0.0
-    n1 = 0.0
-    n2 = 0.0
-    dT = 0.0
-    dF = 0.0
-    dY = 0.0
-    sum_visc = 0.0
-    sum_heat = 0.0
-    sum_fuel = 0.0
-    from_solids = 0.0
-    for row in range(9):
-        first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
-        lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-        for piece in range(2):  # the second piece is empty unless the table wraps
-            lo = lo1 if piece == 0 else lo2
-            hi = hi1 if piece == 0 else hi2
-            for j in range(lo, hi):
-                if j == i:
-                    continue
-                r0 = xi0 - s.x[j, 0]
-                r1 = xi1 - s.x[j, 1]
-                r2 = xi2 - s.x[j, 2]
-                rr = r0 * r0 + r1 * r1 + r2 * r2
-                if rr >= h2:
-                    continue
-                kj = s.solid[j]
-                r = math.sqrt(rr)
-                vol_j = f.vol[j]
-                if kj != GHOST:  # the normal points into the gas and solids, not the air
-                    g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                    n0 += g * r0
-                    n1 += g * r1
-                    n2 += g * r2
-                if not is_gas:
-                    continue
-                if kj == GHOST:
-                    p_j = 0.0
-                elif kj >= 0:
-                    p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
-                else:
-                    p_j = f.p[j]
-                if r > r_min:
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r, h, c_grad_spiky))
-                    a0 += fp * r0
-                    a1 += fp * r1
-                    a2 += fp * r2
-                else:
-                    axis, sign = coincident_pair_axis(i, j)
-                    fp = pressure_force_pair(vol_j, p_i, p_j,
-                                             grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                    if axis == 0:
-                        a0 += fp * sign
-                    elif axis == 1:
-                        a1 += fp * sign
-                    else:
-                        a2 += fp * sign
-                lap = c_lapl * (h - r)
-                fv = viscosity_force_pair(mu, vol_j, lap)
-                a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                a2 += fv * (s.v[j, 2] - s.v[i, 2])
-                sum_visc += vol_j * lap
-                if kj == GHOST:
-                    continue  # the air shell exchanges momentum only (zero scalar flux)
-                vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
-                w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                heat = k_h * w * (s.T[j] - T_i)
-                dT += heat
-                sum_heat += w
-                if kj >= 0:
-                    from_solids += heat
-                    continue  # solids exchange heat only: fuel comes from the source rate
-                kf_ij = k_f * 0.5 * (T_i + s.T[j])
-                dF += kf_ij * w * (s.F[j] - F_i)
-                dY += k_h * w * (s.Y[j] - Y_i)
-                sum_fuel += kf_ij * w
-    f.normal[i, 0] = n0
-    f.normal[i, 1] = n1
-    f.normal[i, 2] = n2
-    if not is_gas:  # a burning solid: only its normal
-        for d in range(3):
-            f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-            f.v[i, d] = s.v[i, d]
-            f.acc[i, d] = 0.0
-        f.T[i] = T_i
-        f.F[i] = F_i
-        f.Y[i] = Y_i
-        f.solid[i] = kind
-        return (a2max, dvisc, dheat, dfuel, released, heat_solids, injected, burnt_total, short)
-    inv_rho = 1.0 / rho_i
-    a0 *= inv_rho
-    a1 *= inv_rho
-    a2 *= inv_rho
-    f.acc[i, 0] = a0
-    f.acc[i, 1] = a1
-    f.acc[i, 2] = a2
-    a2 += archimedes_buoyancy(T_i, t_amb, c[K_GRAVITY])
-    a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
-    dvisc = max(dvisc, nu * sum_visc)
-    dheat = max(dheat, k_h * sum_heat)
-    dfuel = max(dfuel, sum_fuel)
-    heat_solids += from_solids * dt
-    v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
-    v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
-    v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
-    f.v[i, 0] = v0
-    f.v[i, 1] = v1
-    f.v[i, 2] = v2
-    f.x[i, 0] = xi0 + v0 * dt
-    f.x[i, 1] = xi1 + v1 * dt
-    f.x[i, 2] = xi2 + v2 * dt
-    temp = T_i + dT * dt
-    fuel_now = max(F_i + dF * dt, 0.0)
-    air = min(max(Y_i + dY * dt, 0.0), 1.0)
-    k = f.source_id[i]
-    if k >= 0 and sources.total[k] > 0.0:
-        want = sources.rate[k] * dt * f.source_w[i] / sources.total[k] / mass
-        alpha = min(want, MAX_INJECTED_FRACTION)
-        short += want - alpha
-        before = fuel_now
-        fuel_now, air = inject_fuel(fuel_now, air, alpha)
-        injected += fuel_now - before
-    if T_i > t_ign:
-        burnt = burning_fuel_burnt(fuel_now, air, c[K_BURN], stoich, dt)
-        burnt = cap_at_adiabatic(burnt, temp, q, c[K_TCAP])
-        fuel_now -= burnt
-        air = max(air - stoich * burnt, 0.0)
-        temp += q * burnt
-        released += q * burnt
-        burnt_total += burnt
-    f.T[i] = max(temp, 1.0)
-    f.F[i] = fuel_now
-    f.Y[i] = air
-    f.solid[i] = kind
-    return (a2max, dvisc, dheat, dfuel, released, heat_solids, injected, burnt_total, short)
-
-
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
-    """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
-    walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
-    normal of gas and solids, and the conservative exchange of heat (with gas and solids),
-    fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
-    the fuel of the sources (sources.rate kg/s, sources.total weight) and the reaction in closed
-    form. Ghost air and solids move with their velocity. Returns (max |a|, the operators'
-    largest diagonals (visc, heat, fuel), released heat / (m c_p), heat from solids / m, fuel
-    injected / m, fuel burnt / m, fuel short / m)."""
-    a2max = 0.0
-    dvisc = 0.0
-    dheat = 0.0
-    dfuel = 0.0
-    released = 0.0
-    heat_solids = 0.0
-    injected = 0.0
-    burnt_total = 0.0
-    short = 0.0
     for i in prange(n):
-        r = _force_integrate_one(i, s, f, cell, bucket_start, layout, c, dt, sources)
-        a2max = max(a2max, r[0])
-        dvisc = max(dvisc, r[1])
-        dheat = max(dheat, r[2])
-        dfuel = max(dfuel, r[3])
-        released += r[4]
-        heat_solids += r[5]
-        injected += r[6]
-        burnt_total += r[7]
-        short += r[8]
+        kind = s.solid[i]
+        is_gas = kind == GAS
+        burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+                f.normal[i, d] = 0.0
+            f.T[i] = s.T[i]
+            f.F[i] = s.F[i]
+            f.Y[i] = s.Y[i]
+            f.solid[i] = kind
+            continue
+        xi0 = s.x[i, 0]
+        xi1 = s.x[i, 1]
+        xi2 = s.x[i, 2]
+        p_i = f.p[i]
+        rho_i = f.rho[i]
+        T_i = s.T[i]
+        F_i = s.F[i]
+        Y_i = s.Y[i]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        n0 = 0.0
+        n1 = 0.0
+        n2 = 0.0
+        dT = 0.0
+        dF = 0.0
+        dY = 0.0
+        sum_visc = 0.0
+        sum_heat = 0.0
+        sum_fuel = 0.0
+        from_solids = 0.0
+        for row in range(9):
+            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
+            for piece in range(2):  # the second piece is empty unless the table wraps
+                lo = lo1 if piece == 0 else lo2
+                hi = hi1 if piece == 0 else hi2
+                for j in range(lo, hi):
+                    if j == i:
+                        continue
+                    r0 = xi0 - s.x[j, 0]
+                    r1 = xi1 - s.x[j, 1]
+                    r2 = xi2 - s.x[j, 2]
+                    rr = r0 * r0 + r1 * r1 + r2 * r2
+                    if rr >= h2:
+                        continue
+                    kj = s.solid[j]
+                    r = math.sqrt(rr)
+                    vol_j = f.vol[j]
+                    if kj != GHOST:  # the normal points into the gas and solids, not the air
+                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                        n0 += g * r0
+                        n1 += g * r1
+                        n2 += g * r2
+                    if not is_gas:
+                        continue
+                    if kj == GHOST:
+                        p_j = 0.0
+                    elif kj >= 0:
+                        p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
+                    else:
+                        p_j = f.p[j]
+                    if r > r_min:
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r, h, c_grad_spiky))
+                        a0 += fp * r0
+                        a1 += fp * r1
+                        a2 += fp * r2
+                    else:
+                        axis, sign = coincident_pair_axis(i, j)
+                        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+                        if axis == 0:
+                            a0 += fp * sign
+                        elif axis == 1:
+                            a1 += fp * sign
+                        else:
+                            a2 += fp * sign
+                    lap = c_lapl * (h - r)
+                    fv = viscosity_force_pair(mu, vol_j, lap)
+                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
+                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
+                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    sum_visc += vol_j * lap
+                    if kj == GHOST:
+                        continue  # the air shell exchanges momentum only (zero scalar flux)
+                    vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
+                    w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+                    heat = k_h * w * (s.T[j] - T_i)
+                    dT += heat
+                    sum_heat += w
+                    if kj >= 0:
+                        from_solids += heat
+                        continue  # solids exchange heat only: fuel comes from the source rate
+                    kf_ij = k_f * 0.5 * (T_i + s.T[j])
+                    dF += kf_ij * w * (s.F[j] - F_i)
+                    dY += k_h * w * (s.Y[j] - Y_i)
+                    sum_fuel += kf_ij * w
+        f.normal[i, 0] = n0
+        f.normal[i, 1] = n1
+        f.normal[i, 2] = n2
+        if not is_gas:  # a burning solid: only its normal
+            for d in range(3):
+                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+                f.v[i, d] = s.v[i, d]
+                f.acc[i, d] = 0.0
+            f.T[i] = T_i
+            f.F[i] = F_i
+            f.Y[i] = Y_i
+            f.solid[i] = kind
+            continue
+        inv_rho = 1.0 / rho_i
+        a0 *= inv_rho
+        a1 *= inv_rho
+        a2 *= inv_rho
+        f.acc[i, 0] = a0
+        f.acc[i, 1] = a1
+        f.acc[i, 2] = a2
+        a2 += archimedes_buoyancy(T_i, t_amb, c[K_GRAVITY])
+        a2max = max(a2max, a0 * a0 + a1 * a1 + a2 * a2)
+        dvisc = max(dvisc, nu * sum_visc)
+        dheat = max(dheat, k_h * sum_heat)
+        dfuel = max(dfuel, sum_fuel)
+        heat_solids += from_solids * dt
+        v0 = c[K_WX] + (s.v[i, 0] + a0 * dt - c[K_WX]) * decay
+        v1 = c[K_WY] + (s.v[i, 1] + a1 * dt - c[K_WY]) * decay
+        v2 = c[K_WZ] + (s.v[i, 2] + a2 * dt - c[K_WZ]) * decay
+        f.v[i, 0] = v0
+        f.v[i, 1] = v1
+        f.v[i, 2] = v2
+        f.x[i, 0] = xi0 + v0 * dt
+        f.x[i, 1] = xi1 + v1 * dt
+        f.x[i, 2] = xi2 + v2 * dt
+        temp = T_i + dT * dt
+        fuel_now = max(F_i + dF * dt, 0.0)
+        air = min(max(Y_i + dY * dt, 0.0), 1.0)
+        k = f.source_id[i]
+        if k >= 0 and sources.total[k] > 0.0:
+            want = sources.rate[k] * dt * f.source_w[i] / sources.total[k] / mass
+            alpha = min(want, MAX_INJECTED_FRACTION)
+            short += want - alpha
+            before = fuel_now
+            fuel_now, air = inject_fuel(fuel_now, air, alpha)
+            injected += fuel_now - before
+        if T_i > t_ign:
+            burnt = burning_fuel_burnt(fuel_now, air, c[K_BURN], stoich, dt)
+            burnt = cap_at_adiabatic(burnt, temp, q, c[K_TCAP])
+            fuel_now -= burnt
+            air = max(air - stoich * burnt, 0.0)
+            temp += q * burnt
+            released += q * burnt
+            burnt_total += burnt
+        f.T[i] = max(temp, 1.0)
+        f.F[i] = fuel_now
+        f.Y[i] = air
+        f.solid[i] = kind
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, injected,
             burnt_total, short)
 
