@@ -14,7 +14,7 @@ from pathlib import Path
 
 # 'all' runs them in this order (convergence before pareto: pareto reads its reference).
 STUDIES = ("engine_speed", "accuracy", "convergence", "stability", "stress", "pareto",
-           "physics", "economy", "peers")
+           "physics", "economy", "peers", "model_gates")
 
 
 def bench_dir() -> Path:

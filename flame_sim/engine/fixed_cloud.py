@@ -40,12 +40,14 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
     layout = sort_and_gather(f, s, g, n, h)
     x0, v0, T0, F0, Y0 = (a[:n].copy() for a in (s.x, s.v, s.T, s.F, s.Y))
     if model == "paper":
-        paper.density_pass(s, f, n, g.cell, g.bucket_start, layout, c)
+        paper.density_pass(s, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol, f.p,
+                           f.flame_nbr, f.nbr_count)
         paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
     else:
         of_slot = np.full(max(1, int(f.solid[:n].max()) + 1), -1, np.int32)
         sources = Sources(rate=np.zeros(1), total=np.zeros(1), of_slot=of_slot)
-        physical.density_pass(s, f, n, g.cell, g.bucket_start, layout, c, of_slot)
+        physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, of_slot, f.rho, f.vol,
+                              f.p, f.flame_nbr, f.nbr_count, f.source_w, f.source_id)
         physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, sources)
     return dict(order=g.order[:n].copy(), x=x0, v=v0, T=T0, F=F0, Y=Y0, rho=f.rho[:n].copy(),
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),

@@ -40,13 +40,15 @@ FASTMATH = True
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def density_pass(s, f, n, cell, bucket_start, layout, c, counts=True):
+def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
+                 nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
     at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
     except that burning ones count their neighbours for resampling (5.2.1). Counts flame
     neighbours (5.2.2) while the pairs are visited -- only with `counts`: resampling needs them
     every few steps, and without them the sum is a branch-free loop. Returns (max gas
-    density, max |v|)."""
+    density, max |v|). The outputs are plain arrays: numba 0.68 drops writes made through
+    namedtuple attributes inside prange."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -63,11 +65,11 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, counts=True):
         v2 = s.v[i, 0] ** 2 + s.v[i, 1] ** 2 + s.v[i, 2] ** 2
         v2max = max(v2max, v2)
         if kind != GAS and not is_flame(s.T[i], s.F[i], t_ign, f_min):
-            f.rho[i] = rho0
-            f.vol[i] = mass / rho0
-            f.p[i] = 0.0
-            f.flame_nbr[i] = 0
-            f.nbr_count[i] = 0
+            rho[i] = rho0
+            vol[i] = mass / rho0
+            p[i] = 0.0
+            flame_nbr[i] = 0
+            nbr_count[i] = 0
             continue
         acc = 0.0
         flames = 0
@@ -99,18 +101,18 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, counts=True):
                     count += 1
                     if is_flame(s.T[j], s.F[j], t_ign, f_min):
                         flames += 1
-        f.flame_nbr[i] = flames
-        f.nbr_count[i] = count
+        flame_nbr[i] = flames
+        nbr_count[i] = count
         if kind == GAS:
             r = acc * mass
-            f.rho[i] = r
-            f.vol[i] = mass / r
-            f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
+            rho[i] = r
+            vol[i] = mass / r
+            p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
             rho_max = max(rho_max, r)
         else:
-            f.rho[i] = rho0
-            f.vol[i] = mass / rho0
-            f.p[i] = 0.0
+            rho[i] = rho0
+            vol[i] = mass / rho0
+            p[i] = 0.0
     return rho_max, math.sqrt(v2max)
 
 
@@ -326,7 +328,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         dt, code = choose_dt(c, monitor, remaining)
         resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max, vmax = density_pass(s, f, n, g.cell, g.bucket_start, layout, c, resample)
+        rho_max, vmax = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho,
+                                     f.vol, f.p, f.flame_nbr, f.nbr_count)
         (amax, dvisc, dheat, dfuel, released, heat_solids,
          fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
                                              resample)

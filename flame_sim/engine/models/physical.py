@@ -50,13 +50,15 @@ KEEP_FUEL_ABOVE = 1e-3
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
-def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
+def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
+                 nbr_count, source_w, source_id):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (unclamped by default: with ghost air there is no free surface to clump).
     Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
     solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
     gas/solid neighbours, and each gas particle's kernel weight of burning-source particles
-    (which source: source_of_slot[solid slot], -1 for none). Returns max gas density."""
+    (which source: source_of_slot[solid slot], -1 for none). Returns max gas density. The
+    outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -69,14 +71,14 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
     rho_max = 0.0
     for i in prange(n):
         kind = s.solid[i]
-        f.source_w[i] = 0.0
-        f.source_id[i] = -1
+        source_w[i] = 0.0
+        source_id[i] = -1
         if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
-            f.rho[i] = rho0
-            f.vol[i] = mass / rho0
-            f.p[i] = 0.0
-            f.flame_nbr[i] = 0
-            f.nbr_count[i] = 0
+            rho[i] = rho0
+            vol[i] = mass / rho0
+            p[i] = 0.0
+            flame_nbr[i] = 0
+            nbr_count[i] = 0
             continue
         acc = 0.0
         flames = 0
@@ -110,20 +112,20 @@ def density_pass(s, f, n, cell, bucket_start, layout, c, source_of_slot):
                     if kj >= 0 and source_of_slot[kj] >= 0:
                         src_w += w
                         src = source_of_slot[kj]
-        f.flame_nbr[i] = flames
-        f.nbr_count[i] = count
+        flame_nbr[i] = flames
+        nbr_count[i] = count
         if kind == GAS:
             r = acc * mass
-            f.rho[i] = r
-            f.vol[i] = mass / r
-            f.p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
-            f.source_w[i] = src_w
-            f.source_id[i] = src
+            rho[i] = r
+            vol[i] = mass / r
+            p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
+            source_w[i] = src_w
+            source_id[i] = src
             rho_max = max(rho_max, r)
         else:
-            f.rho[i] = rho0
-            f.vol[i] = mass / rho0
-            f.p[i] = 0.0
+            rho[i] = rho0
+            vol[i] = mass / rho0
+            p[i] = 0.0
     return rho_max
 
 
@@ -372,7 +374,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         n = counters[C_N]
         dt, code = choose_dt(c, monitor, remaining)
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max = density_pass(s, f, n, g.cell, g.bucket_start, layout, c, source_of_slot)
+        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, source_of_slot, f.rho,
+                               f.vol, f.p, f.flame_nbr, f.nbr_count, f.source_w, f.source_id)
         source_shares(f, n, sources)
         (amax, dvisc, dheat, dfuel, released, heat_solids, injected, burnt,
          short) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, sources)

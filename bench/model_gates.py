@@ -1,0 +1,136 @@
+"""The physical model's gates (issue 8), both models side by side on the same engine:
+
+- books: over 2 s of every scene, heat released + heat from solids against heat deleted + the
+  change stored (and the same for fuel), as `Simulation.books()` keeps them;
+- heat release against the scene's set point (physical model: the sources' heat_release_w);
+- the hottest gas particle of the run (the ceiling is 2,300 K);
+- the candle at 3, 2 and 1.5 mm: Q, visible height and width (percentiles of the flame
+  particles, after a 1 s spin-up, averaged over the next second), the gas density (share within
+  5 % of rho_0, share with p > 0), and the cost per simulated second (wall time of the loop).
+
+Run: python bench/model_gates.py [--quick]   (or: flame-sim bench model_gates)
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from provenance import stamp  # noqa: E402
+from common import cli, pyplot, save_figure, write_csv  # noqa: E402
+from flame_sim.engine.config import SCENE_NAMES, load_scene  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
+
+MODELS = ("paper", "physical")
+CEILING_K = 2300.0
+
+
+def set_point_w(sim) -> float:
+    return float(sum(b.spec.heat_release_w for b in sim.bodies.values()))
+
+
+def flame_shape(sim):
+    """Visible height (95th percentile of z above the lowest burning particle) and width
+    (the 5-95 % span across x) of the flame particles; 0 without a flame."""
+    x, _, _ = sim.flame_particles()
+    if len(x) < 5:
+        return 0.0, 0.0
+    f = sim.fields
+    n = sim.n
+    p = sim.params
+    burning = (f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
+    base = float(f.x[:n, 2][burning].min())
+    height = float(np.percentile(x[:, 2], 95)) - base
+    width = float(np.percentile(x[:, 0], 95) - np.percentile(x[:, 0], 5))
+    return max(height, 0.0), width
+
+
+def scene_books(name, model, duration):
+    sim = Simulation(load_scene(name, {"model": model}))
+    hottest = 0.0
+    while sim.time < duration - 1e-9:
+        sim.advance(min(0.1, duration - sim.time))
+        hottest = max(hottest, sim.statistics()["max_temperature_k"])
+    st = sim.statistics()
+    b = sim.books()
+    return {"scene": name, "model": model, "sim_s": sim.time, "wall_s": sim.loop_wall_s,
+            "heat_imbalance": b["heat_imbalance"], "fuel_imbalance": b["fuel_imbalance"],
+            "heat_released_j": b["heat_released_j"], "heat_deleted_j": b["heat_deleted_j"],
+            "fuel_burnt_share": b["fuel_burnt_kg"] / b["fuel_injected_kg"]
+            if b["fuel_injected_kg"] > 0 else float("nan"),
+            "Q_last_w": st["heat_release_w"], "set_point_w": set_point_w(sim),
+            "hottest_gas_k": hottest, "below_ceiling": hottest <= CEILING_K,
+            "finite": st["finite"]}
+
+
+def candle_ladder(model, spacing, spin_up, window):
+    sim = Simulation(load_scene("candle", {"model": model, "particle_spacing_m": spacing,
+                                           "max_particles": 60000}))
+    sim.advance(spin_up)
+    wall0 = sim.loop_wall_s
+    rows = []
+    while sim.time < spin_up + window - 1e-9:
+        sim.advance(1 / 30)
+        _, _, T, _, rho = sim.gas_particles()
+        h, w = flame_shape(sim)
+        r0 = sim.params.rest_density_kg_m3
+        rows.append((sim.statistics()["heat_release_w"], h, w,
+                     float(np.mean(np.abs(rho / r0 - 1) < 0.05)) if len(rho) else 0.0,
+                     float(np.mean(rho > r0)) if len(rho) else 0.0,
+                     float(np.percentile(sim.flame_particles()[1], 99))
+                     if sim.statistics()["flame_particles"] else 0.0))
+    a = np.array(rows)
+    wall = sim.loop_wall_s - wall0
+    return {"model": model, "spacing_m": spacing, "Q_w": a[:, 0].mean(),
+            "height_m": a[:, 1].mean(), "width_m": a[:, 2].mean(),
+            "height_over_width": a[:, 1].mean() / a[:, 2].mean() if a[:, 2].mean() else 0.0,
+            "density_within_5pct": a[:, 3].mean(), "pressure_positive": a[:, 4].mean(),
+            "flame_T_p99_k": a[:, 5].mean(), "set_point_w": set_point_w(sim),
+            "particles": sim.n - sim.n_ghosts, "ghosts": sim.n_ghosts,
+            "wall_per_sim_s": wall / window}
+
+
+def run(out: Path, quick: bool = False):
+    out = Path(out)
+    duration = 0.3 if quick else 2.0
+    scenes = ("candle",) if quick else SCENE_NAMES
+    books = []
+    for name in scenes:
+        for model in MODELS:
+            books.append(scene_books(name, model, duration))
+            print(books[-1], flush=True)
+    ladder = []
+    spacings = (0.003,) if quick else (0.003, 0.002, 0.0015)
+    spin, window = (0.1, 0.1) if quick else (1.0, 1.0)
+    for spacing in spacings:
+        for model in MODELS:
+            ladder.append(candle_ladder(model, spacing, spin, window))
+            print(ladder[-1], flush=True)
+    files = [write_csv(out / "model_gates_books.csv", books),
+             write_csv(out / "model_gates_candle.csv", ladder)]
+    plt = pyplot()
+    fig, ax = plt.subplots(1, 3, figsize=(12, 3.6))
+    for model, mark in (("paper", "o-"), ("physical", "s-")):
+        r = [x for x in ladder if x["model"] == model]
+        d = [x["spacing_m"] * 1e3 for x in r]
+        ax[0].plot(d, [x["Q_w"] for x in r], mark, label=model)
+        ax[1].plot(d, [x["height_m"] * 100 for x in r], mark, label=f"{model} height")
+        ax[1].plot(d, [x["width_m"] * 100 for x in r], mark, alpha=0.5,
+                   label=f"{model} width")
+        ax[2].plot(d, [x["wall_per_sim_s"] for x in r], mark, label=model)
+    ax[0].axhline(60.0, color="k", ls=":", label="physical set point")
+    ax[0].set_ylabel("Q [W]")
+    ax[1].set_ylabel("cm")
+    ax[2].set_ylabel("wall s per simulated s (1 thread)")
+    for a in ax:
+        a.set_xlabel("spacing [mm]")
+        a.legend(fontsize=7)
+    fig.suptitle("candle: paper model and physical model over resolution")
+    files.append(save_figure(fig, out / "model_gates.png"))
+    return stamp(out, "model_gates", files, quick)
+
+
+if __name__ == "__main__":
+    cli(run, __doc__)
