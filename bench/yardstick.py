@@ -175,7 +175,7 @@ def run_candles(quick: bool = False):
 
 def run(out: Path, quick: bool = False):
     sizes = [2744, 10648] if quick else [2744, 10648, 50653]
-    steps, repeats, warmup, rounds = (10, 3, 5, 1) if quick else (40, 5, 20, 3)
+    steps, repeats, warmup, rounds = (10, 3, 5, 1) if quick else (40, 5, 20, 2)
     rows = []
     for n in sizes:
         for r in range(rounds):

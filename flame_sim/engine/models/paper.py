@@ -37,9 +37,11 @@ MIN_DISTANCE_FRACTION = 1e-6
 # All of LLVM's fast-math flags: the pair loops vectorise. A NaN state still shows in the
 # read-outs (statistics()['finite'] is computed by numpy, outside the compiled passes).
 FASTMATH = True
+# error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
+# inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
                  nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
@@ -119,7 +121,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
 # Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
 # (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
 # compiles in parallel but runs at half the speed per particle (measured on the dam break).
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
     """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
     2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
@@ -304,7 +306,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger, t_end,
                   max_steps):
     """Steps until the clock reaches t_end exactly, each in the order of pseudo-code 1:

@@ -49,7 +49,7 @@ MAX_INJECTED_FRACTION = 0.5
 KEEP_FUEL_ABOVE = 1e-3
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH)
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
                  nbr_count, source_w, source_id):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
@@ -144,7 +144,7 @@ def source_shares(f, n, sources):
 # Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
 # (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
 # compiles in parallel but runs at half the speed per particle (measured on the dam break).
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
@@ -347,7 +347,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
             burnt_total, short)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger, t_end,
                   max_steps):
     """Steps until the clock reaches t_end exactly, in the order of pseudo-code 1 (as the
