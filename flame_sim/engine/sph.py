@@ -3,6 +3,8 @@ the fused passes of engine/models/ (each model's density pass and force-and-inte
 """
 from numba import njit
 
+from .kernels import grad_spiky_factor
+
 # Pairs closer than this fraction of h carry no direction: gradient terms skip them.
 _MIN_DISTANCE_FRACTION = 1e-6
 
@@ -43,3 +45,48 @@ def coincident_pair_axis(i, j):
     lo = min(i, j)
     hi = max(i, j)
     return (lo * 7 + hi * 13) % 3, (1.0 if i < j else -1.0)
+
+
+@njit(inline="always", cache=True)
+def momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j, dv0, dv1, dv2, h, c_grad_spiky,
+                  lap, mu):
+    """The pressure and viscosity force of j on i (per unit mass of i times rho_i), the two
+    pair terms above; dv = v_j - v_i, lap = lapl W_visc(r). Coincident particles have no
+    direction to push apart along: a fixed axis per pair, with opposite signs for i and j
+    (momentum still balances)."""
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    if r > r_min:
+        fp = pressure_force_pair(vol_j, p_i, p_j, grad_spiky_factor(r, h, c_grad_spiky))
+        f0 = fp * r0
+        f1 = fp * r1
+        f2 = fp * r2
+    else:
+        axis, sign = coincident_pair_axis(i, j)
+        fp = pressure_force_pair(vol_j, p_i, p_j,
+                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
+        if axis == 0:
+            f0 = fp * sign
+        elif axis == 1:
+            f1 = fp * sign
+        else:
+            f2 = fp * sign
+    fv = viscosity_force_pair(mu, vol_j, lap)
+    return f0 + fv * dv0, f1 + fv * dv1, f2 + fv * dv2
+
+
+@njit(inline="always", cache=True)
+def carry(s, f, i, dt, clear_normal):
+    """A particle the pass does not integrate (a solid, ghost air): it keeps its state and moves
+    with the velocity it was given (paper 5.3)."""
+    for d in range(3):
+        f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
+        f.v[i, d] = s.v[i, d]
+        f.acc[i, d] = 0.0
+        if clear_normal:
+            f.normal[i, d] = 0.0
+    f.T[i] = s.T[i]
+    f.F[i] = s.F[i]
+    f.Y[i] = s.Y[i]
+    f.solid[i] = s.solid[i]

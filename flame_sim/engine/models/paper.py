@@ -15,7 +15,7 @@ from .. import resampling
 from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffusion_pair,
                           is_flame, laplacian_weight, paper_reaction_burnt,
                           wind_relaxation_factor)
-from ..kernels import grad_poly6_factor, grad_spiky_factor, poly6
+from ..kernels import grad_poly6_factor, poly6
 from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K_CLAMP, K_CP,
                       K_FMIN, K_GRAD_POLY6, K_GRAD_SPIKY, K_H, K_INTERVAL, K_KCF, K_KF, K_KH,
                       K_KPT, K_KRS, K_LAPL_VISC, K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6,
@@ -26,8 +26,7 @@ from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
 from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS
-from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
-                   pressure_state_equation, viscosity_force_pair)
+from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
@@ -161,16 +160,8 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
         kind = s.solid[i]
         is_gas = kind == GAS
         burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
-        if not is_gas and not burning:
-            for d in range(3):
-                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-                f.v[i, d] = s.v[i, d]
-                f.acc[i, d] = 0.0
-                f.normal[i, d] = 0.0
-            f.T[i] = s.T[i]
-            f.F[i] = s.F[i]
-            f.Y[i] = s.Y[i]
-            f.solid[i] = kind
+        if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
+            carry(s, f, i, dt, True)
             continue
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
@@ -219,29 +210,13 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
                     # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
                     # hard as the gas presses, although its own density is rho_0 by definition.
                     p_j = p_i if solid_j else f.p[j]
-                    if r > r_min:
-                        fp = pressure_force_pair(vol_j, p_i, p_j,
-                                                 grad_spiky_factor(r, h, c_grad_spiky))
-                        a0 += fp * r0
-                        a1 += fp * r1
-                        a2 += fp * r2
-                    else:
-                        # Coincident particles have no direction to push apart along: a fixed axis
-                        # per pair, with opposite signs for i and j (momentum still balances).
-                        axis, sign = coincident_pair_axis(i, j)
-                        fp = pressure_force_pair(vol_j, p_i, p_j,
-                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                        if axis == 0:
-                            a0 += fp * sign
-                        elif axis == 1:
-                            a1 += fp * sign
-                        else:
-                            a2 += fp * sign
                     lap = c_lapl * (h - r)
-                    fv = viscosity_force_pair(mu, vol_j, lap)
-                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
+                                               s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
+                                               s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
+                    a0 += m0
+                    a1 += m1
+                    a2 += m2
                     sum_visc += vol_j * lap
                     if not diffuse:
                         continue
@@ -259,14 +234,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
         f.normal[i, 1] = n1
         f.normal[i, 2] = n2
         if not is_gas:  # a burning solid: only its normal
-            for d in range(3):
-                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-                f.v[i, d] = s.v[i, d]
-                f.acc[i, d] = 0.0
-            f.T[i] = T_i
-            f.F[i] = F_i
-            f.Y[i] = s.Y[i]
-            f.solid[i] = kind
+            carry(s, f, i, dt, False)
             continue
         inv_rho = 1.0 / f.rho[i]
         a0 *= inv_rho

@@ -23,7 +23,7 @@ from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiaba
                           inject_fuel, is_flame, laplacian_weight, symmetric_pair_volume,
                           wind_relaxation_factor)
 from ..ghost_air import regenerate_ghosts
-from ..kernels import grad_poly6_factor, grad_spiky_factor, poly6
+from ..kernels import grad_poly6_factor, poly6
 from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, C_STEPS,
                       K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY,
                       K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL, K_KF, K_KH, K_LAPL_VISC,
@@ -35,8 +35,7 @@ from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, 
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
 from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
-from ..sph import (coincident_pair_axis, color_normal_pair, pressure_force_pair,
-                   pressure_state_equation, viscosity_force_pair)
+from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
@@ -187,15 +186,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
         is_gas = kind == GAS
         burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
         if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
-            for d in range(3):
-                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-                f.v[i, d] = s.v[i, d]
-                f.acc[i, d] = 0.0
-                f.normal[i, d] = 0.0
-            f.T[i] = s.T[i]
-            f.F[i] = s.F[i]
-            f.Y[i] = s.Y[i]
-            f.solid[i] = kind
+            carry(s, f, i, dt, True)
             continue
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
@@ -249,27 +240,13 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
                         p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
                     else:
                         p_j = f.p[j]
-                    if r > r_min:
-                        fp = pressure_force_pair(vol_j, p_i, p_j,
-                                                 grad_spiky_factor(r, h, c_grad_spiky))
-                        a0 += fp * r0
-                        a1 += fp * r1
-                        a2 += fp * r2
-                    else:
-                        axis, sign = coincident_pair_axis(i, j)
-                        fp = pressure_force_pair(vol_j, p_i, p_j,
-                                                 grad_spiky_factor(r_min, h, c_grad_spiky)) * r_min
-                        if axis == 0:
-                            a0 += fp * sign
-                        elif axis == 1:
-                            a1 += fp * sign
-                        else:
-                            a2 += fp * sign
                     lap = c_lapl * (h - r)
-                    fv = viscosity_force_pair(mu, vol_j, lap)
-                    a0 += fv * (s.v[j, 0] - s.v[i, 0])
-                    a1 += fv * (s.v[j, 1] - s.v[i, 1])
-                    a2 += fv * (s.v[j, 2] - s.v[i, 2])
+                    m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
+                                               s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
+                                               s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
+                    a0 += m0
+                    a1 += m1
+                    a2 += m2
                     sum_visc += vol_j * lap
                     if kj == GHOST:
                         continue  # the air shell exchanges momentum only (zero scalar flux)
@@ -289,14 +266,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
         f.normal[i, 1] = n1
         f.normal[i, 2] = n2
         if not is_gas:  # a burning solid: only its normal
-            for d in range(3):
-                f.x[i, d] = s.x[i, d] + s.v[i, d] * dt
-                f.v[i, d] = s.v[i, d]
-                f.acc[i, d] = 0.0
-            f.T[i] = T_i
-            f.F[i] = F_i
-            f.Y[i] = Y_i
-            f.solid[i] = kind
+            carry(s, f, i, dt, False)
             continue
         inv_rho = 1.0 / rho_i
         a0 *= inv_rho
