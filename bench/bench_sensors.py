@@ -167,7 +167,7 @@ def node_run(sensors: bool, seconds: float, domain: int) -> dict:
         proc.wait(30)
         listener.close()
     rate = {k: sum(t0 <= t < t1 for t in v) / (t1 - t0) for k, v in listener.events.items()}
-    last = [d["flame_sim: simulation"] for t, d in listener.diags if t >= t0 + 2.0 and t <= t1]
+    last = [d["/flame_sim: simulation"] for t, d in listener.diags if t >= t0 + 2.0 and t <= t1]
     rtf = [float(d["real_time_factor"]) for d in last]
     behind = [d["falling_behind"] == "true" for d in last]
     return {"sensors": "on" if sensors else "off", "seconds": round(t1 - t0, 2),
