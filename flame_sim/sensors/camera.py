@@ -209,24 +209,36 @@ def solid_table(bodies):
     return codes, sizes, centres, rots, temps
 
 
+@njit(inline="always", cache=True)
+def _clip_slab(o, d, half, t0, t1):
+    """Clip the ray's interval [t0, t1] to the slab |o + t d| <= half along one axis; an empty
+    interval (t1 < t0, here -inf, inf swapped) when a ray parallel to it lies outside."""
+    if abs(d) < 1e-15:
+        if abs(o) > half:
+            return np.inf, -np.inf
+        return t0, t1
+    ta = (-half - o) / d
+    tb = (half - o) / d
+    if ta > tb:
+        ta, tb = tb, ta
+    return max(t0, ta), min(t1, tb)
+
+
+@njit(inline="always", cache=True)
+def _entry(t0, t1):
+    """Entry distance of a ray whose inside interval is [t0, t1], inf if it misses (ahead)."""
+    if t1 < max(t0, 0.0):
+        return np.inf
+    return max(t0, 0.0)
+
+
 @njit(cache=True, nogil=True)
 def _ray_box(o, d, half):
     """Entry distance of a ray into an axis-aligned box centred at 0 (slab test), inf if none."""
     t0, t1 = -np.inf, np.inf
     for a in range(3):
-        if abs(d[a]) < 1e-15:
-            if abs(o[a]) > half[a]:
-                return np.inf
-            continue
-        ta = (-half[a] - o[a]) / d[a]
-        tb = (half[a] - o[a]) / d[a]
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    if t1 < max(t0, 0.0):
-        return np.inf
-    return max(t0, 0.0)
+        t0, t1 = _clip_slab(o[a], d[a], half[a], t0, t1)
+    return _entry(t0, t1)
 
 
 @njit(cache=True, nogil=True)
@@ -258,19 +270,8 @@ def _ray_cylinder(o, d, radius, half_height):
             return np.inf
         s = np.sqrt(disc)
         t0, t1 = (-b - s) / a, (-b + s) / a
-    if abs(d[2]) < 1e-15:
-        if abs(o[2]) > half_height:
-            return np.inf
-    else:
-        ta = (-half_height - o[2]) / d[2]
-        tb = (half_height - o[2]) / d[2]
-        if ta > tb:
-            ta, tb = tb, ta
-        t0 = max(t0, ta)
-        t1 = min(t1, tb)
-    if t1 < max(t0, 0.0):
-        return np.inf
-    return max(t0, 0.0)
+    t0, t1 = _clip_slab(o[2], d[2], half_height, t0, t1)
+    return _entry(t0, t1)
 
 
 @njit(cache=True, nogil=True)
