@@ -60,7 +60,8 @@ def study_family(family: Family, overrides: dict | None = None, label: str = "de
     """The ladder of one family. Returns (scalar rows, reference rows, profile rows, mask rows,
     per-grid runs) — the runs hold the time-averaged profiles and images for the figure."""
     runs = []
-    for d in sorted(family.ladder_m, reverse=True):
+    model = (overrides or {}).get("model", "paper")
+    for d in sorted(family.ladder_for(model), reverse=True):
         r = run_window(family, {**(overrides or {}), "particle_spacing_m": d})
         r["spacing_m"] = d
         s = r["series"]
@@ -134,7 +135,7 @@ def _rel_l2(a, ref):
     return float(np.linalg.norm(np.asarray(a) - np.asarray(ref)) / n) if n > 0 else float("nan")
 
 
-def load_reference(results_dir, family: str, quick: bool):
+def load_reference(results_dir, family: str, quick: bool, method: str = "paper"):
     """({observable: reference value}, {observable: its kind}) of a convergence run on the
     current engine (same quick mode), or None when there is none: callers then run the ladder
     themselves."""
@@ -149,14 +150,15 @@ def load_reference(results_dir, family: str, quick: bool):
         return None
     with open(path) as fh:
         rows = [r for r in csv.DictReader(fh) if r["family"] == family
-                and r["method"] == "default"]
+                and r["method"] == method]
     if not rows:
         return None
     return ({r["observable"]: float(r["f_ext"]) for r in rows},
             {r["observable"]: r.get("reference", "") for r in rows})
 
 
-def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):
+def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool,
+                model: str = "paper"):
     plt = pyplot()
     fig, ax = plt.subplots(1, 4, figsize=(19, 4.4))
     for k, key in enumerate(OBSERVABLES):
@@ -178,7 +180,7 @@ def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):
                   label="reference: Richardson (monotone) or finest grid")
     ax[0].set_xlabel("particle spacing [mm]")
     ax[0].set_ylabel("time average / reference value (2 s.e. bars)")
-    ax[0].set_title(f"{family.scene}: convergence of the 3 finest grids")
+    ax[0].set_title(f"{family.scene} ({model} model): convergence of the 3 finest grids")
     ax[0].legend(fontsize=6)
     for run in runs:
         lab = f"{run['spacing_m'] * 1e3:.3g} mm"
@@ -207,23 +209,29 @@ def plot_family(runs, rows, refs, family: Family, path: Path, quick: bool):
     return save_figure(fig, path, quick=quick)
 
 
+MODELS = ("paper", "physical")
+
+
 def run(out: Path, quick: bool = False, families=None):
     out = Path(out)
     chosen = {"candle": QUICK_FAMILY} if quick else {
         k: v for k, v in FAMILIES.items() if families is None or k in families}
     rows, refs, profiles, masks, files = [], [], [], [], []
     for name, fam in chosen.items():
-        r, ref, prof, m, runs = study_family(fam)
-        rows += r
-        refs += ref
-        profiles += prof
-        masks += m
-        files.append(plot_family(runs, r, ref, fam, out / f"convergence_{name}.png", quick))
+        for model in MODELS:  # the two models side by side, each on its own ladder
+            r, ref, prof, m, runs = study_family(fam, {"model": model}, label=model)
+            rows += r
+            refs += ref
+            profiles += prof
+            masks += m
+            files.append(plot_family(runs, r, ref, fam, out / f"convergence_{name}_{model}.png",
+                                     quick, model))
     files = [write_csv(out / "convergence.csv", rows),
              write_csv(out / REFERENCE_FILE, refs),
              write_csv(out / "convergence_profiles.csv", profiles),
              write_csv(out / "convergence_masks.csv", masks)] + files
     settings = {"families": {k: dataclasses.asdict(v) for k, v in chosen.items()},
+                "models": MODELS,
                 "observables": OBSERVABLES, "visible_fraction": VISIBLE_FRACTION,
                 "gci_safety_factor": 1.25}
     scenes = [f.scene for f in chosen.values()]

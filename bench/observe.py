@@ -36,14 +36,21 @@ class Family:
     z_below_m: float = 0.01  # the image also spans this far below the source top (flame
     # beside a wick)
     profile_points: int = 40
+    # the physical model resolves its mixing layer only from about 1.5 mm (README): its ladder
+    # reaches finer; empty = the same ladder as the paper model's
+    physical_ladder_m: tuple = ()
     overrides: dict = field(default_factory=dict)
+
+    def ladder_for(self, model: str) -> tuple:
+        return self.physical_ladder_m if model == "physical" and self.physical_ladder_m \
+            else self.ladder_m
 
 
 FAMILIES = {
     "candle": Family("candle", (0.003, 0.002, 0.0015, 0.0012), 1.0, 2.0, 30.0,
-                     0.06, 0.02, 0.001),
+                     0.06, 0.02, 0.001, physical_ladder_m=(0.002, 0.0015, 0.00125, 0.001)),
     "merge": Family("merge", (0.003, 0.002, 0.0015, 0.0012), 1.0, 2.0, 30.0,
-                    0.06, 0.03, 0.001),
+                    0.06, 0.03, 0.001, physical_ladder_m=(0.002, 0.0015, 0.00125, 0.001)),
     "burner": Family("burner", (0.015, 0.012, 0.010, 0.008), 1.5, 3.0, 30.0,
                      0.6, 0.25, 0.005, z_below_m=0.05),
 }

@@ -110,7 +110,7 @@ def test_points_layout_frame_stamps_and_rate(env):
     assert np.all(c.temperature > 600.0) and np.all(c.fuel > 0.05)
     assert np.all(np.abs(c.positions[:, :2]) < 0.05)
     stamps = [cl.stamp_ns for cl in clouds]
-    assert all(b > a for a, b in zip(stamps, stamps[1:])), "stamps must increase"
+    assert all(b > a for a, b in zip(stamps, stamps[1:])), f"stamps must increase: {stamps}"
     rate = (len(clouds) - 1) / (clouds[-1].received - clouds[0].received)
     print(f"rate {rate:.2f} Hz, {len(clouds)} clouds, widths {clouds[0].width}..{c.width}")
     assert 0.6 * RATE_HZ < rate < 1.25 * RATE_HZ, f"{rate:.1f} Hz for {RATE_HZ} requested"

@@ -1,5 +1,6 @@
 """The physical model's terms (issue 8): conservative exchange, the closed-form fuel-air
-reaction and its temperature ceiling, Archimedes buoyancy, fuel sources, ghost air."""
+reaction and its temperature ceiling, Archimedes buoyancy, the radiative loss, fuel vapour
+emitted by the sources, ghost air."""
 import math
 
 import numpy as np
@@ -8,12 +9,15 @@ import pytest
 import oracles
 from engine_helpers import QUIET_PHYSICAL, run_passes, scene
 from flame_sim.engine.combustion import (archimedes_buoyancy, burning_fuel_burnt,
-                                         cap_at_adiabatic)
+                                         cap_at_adiabatic, radiative_cooling,
+                                         radiative_loss_coefficient)
+from flame_sim.engine.emission import outward_normals
 from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
 from flame_sim.engine.simulation import Simulation, lattice_mass
 
-PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}
+PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}  # fast, under-resolved
+PHYSICAL = {"model": "physical"}  # the scene's own resolution for the physical model (1.5 mm)
 
 
 def _cloud(seed, n=343, spacing=0.003, jitter=0.3):
@@ -84,15 +88,69 @@ def test_archimedes_buoyancy_has_no_free_parameter():
 
 
 def test_a_source_releases_its_set_heat_and_the_books_balance():
-    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
+    sim = Simulation(load_scene("candle", PHYSICAL))
+    assert sim.params.particle_spacing_m == 0.0015  # the scene's physical_parameters
     sim.advance(1.0)
     sim.advance(0.5)
     books = sim.books()
     assert abs(books["heat_imbalance"]) < 1e-6 and abs(books["fuel_imbalance"]) < 1e-6
+    assert books["heat_radiated_j"] > 0.05 * books["heat_released_j"]  # a sooty flame's loss
     q = sim.statistics()["heat_release_w"]
-    # the scene sets 60 W; at 3 mm about a quarter leaves unburnt with deleted particles (the
-    # books count it); at 2 mm and 1.5 mm about 8 % (bench/physics.py)
-    assert 0.6 * 60.0 < q < 1.05 * 60.0
+    # the scene sets 60 W; 2-4 % of the fuel is still in the gas or leaves unburnt
+    assert 0.9 * 60.0 < q < 1.05 * 60.0
+
+
+def test_a_source_emits_pure_fuel_vapour_at_its_set_rate_from_its_surface():
+    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
+    wick = sim.bodies["wick"]
+    rate = wick.spec.heat_release_w / sim.params.heat_of_combustion_j_kg
+    d = sim.params.particle_spacing_m
+    sites = sim.sources.site_x
+    solids = sim.fields.x[:sim.n_solid]
+    gap = np.sqrt(((sites[:, None] - solids[None]) ** 2).sum(-1))
+    assert len(sites) >= 6
+    assert gap.min() >= 0.9 * d - 1e-12                       # outside every solid ...
+    wick_x = sim.solid_positions("wick")
+    to_wick = np.sqrt(((sites[:, None] - wick_x[None]) ** 2).sum(-1)).min(1)
+    assert to_wick.max() < 1.01 * d                            # ... one spacing off the wick
+    sim.step()
+    n0 = sim.n
+    sim.advance(0.3)
+    books = sim.books()
+    owed = float(sim.sources.owed.sum())
+    # the emitted mass is the set rate to within the one particle mass still owed
+    assert books["fuel_injected_kg"] + owed == pytest.approx(rate * sim.time, rel=1e-9)
+    assert 0 <= owed < sim.mass + 1e-15
+    assert sim.n > n0
+
+
+def test_outward_normals_point_out_of_a_solid():
+    from flame_sim.engine.solids import shape_points
+    pts = shape_points("box", [0.03, 0.03, 0.03], 0.003, hollow=False)
+    normal, surface = outward_normals(pts, 0.003)
+    centre_out = pts[surface] / np.linalg.norm(pts[surface], axis=1, keepdims=True)
+    assert (np.einsum("ij,ij->i", normal[surface], centre_out) > 0.5).all()
+    inner = np.all(np.abs(pts) < 0.015 - 2 * 0.003, axis=1)
+    assert not surface[inner].any()
+
+
+def test_radiative_cooling_is_stable_and_never_passes_the_ambient():
+    a = radiative_loss_coefficient(5.0, 1.18, 1350.0)
+    t_amb = 300.0
+    for T0 in (400.0, 1500.0, 2250.0):
+        for dt in (1e-5, 1e-2, 10.0, 1e6):
+            T1 = T0 + radiative_cooling(T0, t_amb, a, dt)
+            assert t_amb <= T1 < T0
+    # against the ODE dT/dt = -a (T / T_amb) (T^4 - T_amb^4), integrated finely
+    for t in (1e-4, 1e-3):  # first order: the drop's error is about dt g'(T) / 2
+        T = 2000.0
+        steps = 20000
+        for _ in range(steps):
+            T -= t / steps * a * T / t_amb * (T ** 4 - t_amb ** 4)
+        drop = -radiative_cooling(2000.0, t_amb, a, t)
+        slope = a / t_amb * 5.0 * 2000.0 ** 4
+        assert drop == pytest.approx(2000.0 - T, rel=0.6 * t * slope)
+    assert radiative_cooling(t_amb, t_amb, a, 1.0) == 0.0
 
 
 def test_ghost_air_surrounds_the_gas_at_ambient_state():

@@ -33,14 +33,35 @@ def test_candle_reaches_a_candle_sized_steady_state(model):
     height_a, height_b = _window(rows, 1.0, 2.0, 2).mean(), _window(rows, 2.0, 3.0, 2).mean()
     assert abs(count_a - count_b) < 0.2 * count_b      # settled
     assert abs(height_a - height_b) < 0.2 * height_b
-    # a few centimetres; the physical model's flame is about 1 cm at 3 mm (issue 8's shape gate,
-    # not met: README, "Physical model: what it does and does not yet do")
-    assert (0.01 if model == "paper" else 0.005) < height_b < 0.06
+    assert 0.01 < height_b < 0.06                      # a few centimetres
     peak = np.median(_window(rows, 1.0, 3.0, 3))
     assert 1300 < peak < 2300                          # a real candle peaks near 1670 K
 
 
-@pytest.mark.parametrize("model", ["paper"])  # the physical flame: see the wind test
+def test_the_physical_candle_is_a_slender_flame_widest_low():
+    """What a user sees: a flame at least 2.5 times as tall as wide, widest in its lower half
+    (a real candle: about 1 cm wide, 3-5 cm tall). The paper model's is 1.5-1.9 (README)."""
+    sim = Simulation(load_scene("candle", {"model": "physical"}))
+    sim.advance(1.0)
+    heights, widths, low, high = [], [], [], []
+    while sim.time < 2.0 - 1e-9:
+        sim.advance(0.05)
+        x, _, _ = sim.flame_particles()
+        base = x[:, 2].min()
+        top = np.percentile(x[:, 2], 95)
+        heights.append(top - base)
+        widths.append(np.percentile(x[:, 0], 95) - np.percentile(x[:, 0], 5))
+        mid = 0.5 * (base + top)
+        for part, rows in ((x[x[:, 2] < mid], low), (x[x[:, 2] >= mid], high)):
+            rows.append(np.percentile(part[:, 0], 90) - np.percentile(part[:, 0], 10)
+                        if len(part) > 4 else 0.0)
+    height, width = np.mean(heights), np.mean(widths)
+    assert 0.02 < height < 0.06 and 0.005 < width < 0.015
+    assert height / width > 2.5
+    assert np.mean(low) > np.mean(high)
+
+
+@pytest.mark.parametrize("model", MODELS)
 def test_passing_plate_shrinks_the_flame_and_it_recovers(model):
     rows = _series("passing_plate", 4.0, model=model)
     before = _window(rows, 0.8, 1.5, 2).mean()
@@ -50,9 +71,7 @@ def test_passing_plate_shrinks_the_flame_and_it_recovers(model):
     assert after > 0.85 * before
 
 
-# The physical model's flame at the scenes' 3 mm is too compact to lean (issue 8, open): the
-# wind and burner behaviours are asserted for the paper model only.
-@pytest.mark.parametrize("model", ["paper"])
+@pytest.mark.parametrize("model", MODELS)
 def test_wind_moves_the_flame_downwind_and_shortens_it(model):
     rows = _series("wind", 4.5, model=model)
     calm_x, windy_x = _window(rows, 0.8, 1.5, 4).mean(), _window(rows, 2.0, 3.0, 4).mean()
@@ -62,7 +81,11 @@ def test_wind_moves_the_flame_downwind_and_shortens_it(model):
     assert windy_x - calm_x > 0.004                    # leans several mm along +x
     assert windy_h < 0.92 * calm_h                     # shorter
     assert windy_n < 0.8 * calm_n                      # and smaller: its heat is blown away
-    assert np.median(_window(rows, 3.8, 4.5, 2)) > 0.9 * calm_h  # stands up again
+    # stands up again: taller than in the wind, and near its calm height (the physical flame's
+    # calm window still holds its forming overshoot, 10-20 % above its steady height)
+    after_h = np.median(_window(rows, 3.8, 4.5, 2))
+    assert after_h > 1.1 * windy_h
+    assert after_h > (0.9 if model == "paper" else 0.75) * calm_h
 
 
 def _clusters(x, link):

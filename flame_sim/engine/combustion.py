@@ -118,16 +118,10 @@ def cap_at_adiabatic(burnt, T, heat_per_fuel, t_cap):
 
 
 @njit(inline="always", cache=True)
-def inject_fuel(F, Y, alpha):
-    """Mix a fraction alpha of pure fuel vapour into a particle of fixed mass (physical model's
-    source): the fuel displaces that fraction of its contents, so F + Y stays <= 1."""
-    return F + alpha * (1.0 - F), Y * (1.0 - alpha)
-
-
-@njit(inline="always", cache=True)
 def archimedes_buoyancy(T, t_amb, g):
-    """Net upward acceleration of a parcel at T in ambient air at T_amb at equal pressure:
-    g (rho_amb - rho) / rho = g (1 - T_amb / T) (ideal gas; REFERENCE_DATA.md 'Buoyancy').
+    """Net upward acceleration of a parcel at T in ambient air at T_amb at equal pressure, per
+    unit of the model's constant density rho_0 = rho_amb: g (rho_amb - rho) / rho_amb =
+    g (1 - T_amb / T) (ideal gas; REFERENCE_DATA.md 'Buoyancy').
     No free parameter; it replaces k_buo (T - T_amb) in the physical model."""
     if T <= 0.0:
         return 0.0
@@ -142,3 +136,30 @@ def symmetric_pair_volume(mass, rho_i, rho_j):
     the exchange alone conserves heat and fuel to rounding. The paper's m_j / rho_j is not
     symmetric where density varies (issue 8 measured 17 % of the heat lost to it)."""
     return 2.0 * mass / (rho_i + rho_j)
+
+
+STEFAN_BOLTZMANN = 5.670374419e-8  # W/(m^2 K^4)
+
+
+def radiative_loss_coefficient(kappa_per_m, rho, cp):
+    """a of the optically thin loss per unit volume 4 sigma kappa_P (T^4 - T_amb^4) (the TNF
+    workshop's radiation model, Barlow et al. 2001, Combust. Flame 127: 2102) over rho_0 c_p:
+    the rate at ambient density. kappa_P is the thermal camera's (sensors/thermal.py: the
+    products and soot of a candle), so what the camera sees is what the flame loses."""
+    return 4.0 * STEFAN_BOLTZMANN * kappa_per_m / (rho * cp)
+
+
+@njit(inline="always", cache=True)
+def radiative_cooling(T, t_amb, a, dt):
+    """The temperature change over dt of a particle's optically thin radiative loss. Its mass
+    m fills, as an ideal gas at ambient pressure, the volume (m / rho_0) (T / T_amb), so
+    m c_p dT/dt = -4 sigma kappa (T^4 - T_amb^4) V gives dT/dt = -g(T),
+    g = a (T / T_amb) (T^4 - T_amb^4). Backward Euler with g linearised about T (g is convex,
+    so the step never passes T_amb): stable at any dt, no time-step limit."""
+    if a <= 0.0 or T <= t_amb:
+        return 0.0
+    t4 = T * T * T * T
+    a4 = t_amb ** 4
+    g = a * T / t_amb * (t4 - a4)
+    slope = a / t_amb * (5.0 * t4 - a4)
+    return -dt * g / (1.0 + dt * slope)

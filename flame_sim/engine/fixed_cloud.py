@@ -6,7 +6,7 @@ import numpy as np
 from . import layout as lay
 from .model import ModelParameters
 from .models import paper, physical
-from .particles import GAS, Sources, allocate_fields, allocate_grid, allocate_sorted
+from .particles import GAS, allocate_fields, allocate_grid, allocate_sorted
 from .simulation import coefficient_vector
 from .step import sort_and_gather
 
@@ -26,7 +26,8 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
     c[lay.K_KF] = k_f
     c[lay.K_LAPLACIAN] = laplacian
     c[lay.K_CLAMP] = 1.0 if clamp else 0.0
-    for slot in (lay.K_KRS, lay.K_BURN, lay.K_BUO, lay.K_GRAVITY, lay.K_TAU):
+    for slot in (lay.K_KRS, lay.K_BURN, lay.K_BUO, lay.K_GRAVITY, lay.K_TAU,
+                 lay.K_RADIATION):
         c[slot] = 0.0
     f = allocate_fields(n, np.float64)
     f.x[:n] = x
@@ -44,11 +45,9 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
                            f.flame_nbr, f.nbr_count)
         paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
     else:
-        of_slot = np.full(max(1, int(f.solid[:n].max()) + 1), -1, np.int32)
-        sources = Sources(rate=np.zeros(1), total=np.zeros(1), of_slot=of_slot)
-        physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, of_slot, f.rho, f.vol,
-                              f.p, f.flame_nbr, f.nbr_count, f.source_w, f.source_id)
-        physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, sources)
+        physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, f.rho, f.vol, f.p,
+                              f.flame_nbr, f.nbr_count)
+        physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
     return dict(order=g.order[:n].copy(), x=x0, v=v0, T=T0, F=F0, Y=Y0, rho=f.rho[:n].copy(),
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),
                 dT=(f.T[:n] - T0) / dt, dF=(f.F[:n] - F0) / dt, dY=(f.Y[:n] - Y0) / dt,

@@ -181,8 +181,6 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
         f.p[total] = 0.0
         f.flame_nbr[total] = 0
         f.nbr_count[total] = 0
-        f.source_w[total] = 0.0
-        f.source_id[total] = -1
         f.delete[total] = 0
         total += 1
     counters[C_N] = total

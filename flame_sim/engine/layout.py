@@ -9,7 +9,7 @@ and kg, accumulated over the whole run)."""
  K_TAU, K_CFL, K_SAFETY, K_DTMAX, K_DTFIXED, K_LIMIT, K_WX, K_WY, K_WZ, K_SOUND,
  K_POLY6, K_GRAD_POLY6, K_GRAD_SPIKY, K_LAPL_VISC,
  K_CP, K_GRAVITY, K_BURN, K_STOICH, K_HEAT_PER_FUEL, K_TCAP, K_GHOSTS,
- K_LATTICE_HEAT, K_LATTICE_VISC, K_COUNT) = range(44)
+ K_LATTICE_HEAT, K_LATTICE_VISC, K_RADIATION, K_COUNT) = range(45)
 
 # --- counters (int64) ---
 (C_N, C_STEPS, C_PENDING, C_PROPOSALS, C_ADDED, C_DELETED, C_BUDGET_HITS, C_REFUSED,
@@ -21,7 +21,7 @@ and kg, accumulated over the whole run)."""
 
 # --- ledger (float64), accumulated since reset ---
 (L_HEAT_RELEASED, L_HEAT_FROM_SOLIDS, L_HEAT_DELETED, L_FUEL_INJECTED, L_FUEL_BURNT,
- L_FUEL_DELETED, L_FUEL_FROM_SOLIDS, L_FUEL_SHORTFALL, L_COUNT) = range(9)
+ L_FUEL_DELETED, L_FUEL_FROM_SOLIDS, L_HEAT_RADIATED, L_COUNT) = range(9)
 
 STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_MAX_STEPS = range(3)
 DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "advective", "max_dt", "fixed",

@@ -86,6 +86,11 @@ class ModelParameters:
                                  "(fuel meets air)", 0.0, 1e7)
     adiabatic_flame_temperature_k: float = _p(2250.0, "K", "ceiling of the gas temperature "
                                               "(paraffin in air about 2,250 K)", 300.0, 5000.0)
+    radiation_absorption_per_m: float = _p(5.0, "1/m", "kappa_P of the optically thin "
+                                           "radiative loss 4 sigma kappa (T^4 - T_amb^4) "
+                                           "of the products (physical model; the thermal "
+                                           "camera's kappa)",
+                                           0.0, 1e3)
     ghost_air_enabled: bool = _p(True, "", "a shell of ghost air around the gas (physical "
                                  "model): the ambient that pushes back")
     # --- resampling (paper 5.2) ---
@@ -144,7 +149,11 @@ FIELDS = {f.name: f for f in dataclasses.fields(ModelParameters)}
 # calibration (its numbers unchanged; the dataclass's own), the physical model differs here.
 MODEL_DEFAULTS = {
     "paper": {},
-    "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005},
+    # the diffusivities are a hot gas's rho D over rho_0 (README, "Transport"): what a flame's
+    # mixing needs from a model whose gas has the ambient density everywhere
+    "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005,
+                 "heat_diffusivity_k_h": 5.0e-5, "fuel_diffusivity_k_f": 2.0e-8,
+                 "kinematic_viscosity_m2_s": 1e-4},
 }
 DEFAULT_MODEL = "paper"
 

@@ -27,14 +27,12 @@ Fields = namedtuple("Fields", [
     "acc", "normal",             # (cap, 3) float
     "flame_nbr",                 # (cap,) int32: flame neighbours, self included (5.2.2)
     "nbr_count",                 # (cap,) int32: gas and solid neighbours, self included (5.2.1)
-    "source_w",                  # (cap,) float: kernel weight of burning sources (physical)
-    "source_id",                 # (cap,) int32: the source that weight belongs to, or -1
     "delete",                    # (cap,) int8: marked by resampling, removed next step
 ])
 PERSISTENT = ("x", "v", "T", "F", "Y", "solid")
 VECTOR_FIELDS = ("x", "v", "acc", "normal")
 INT_FIELDS = {"solid": np.int32, "flame_nbr": np.int32, "nbr_count": np.int32,
-              "source_id": np.int32, "delete": np.int8}
+              "delete": np.int8}
 
 # The sorted copies the passes read (gathered from Fields every step).
 Sorted = namedtuple("Sorted", ["x", "v", "T", "F", "Y", "solid"])
@@ -50,9 +48,21 @@ Pending = namedtuple("Pending", ["x", "v", "accepted", "scratch_cell", "bucket_s
 SiteTable = namedtuple("SiteTable", ["keys", "stamp", "state", "generation", "vsum", "wsum",
                                      "listed"])
 
-# Burning sources of the physical model: per body its fuel rate [kg/s] and (scratch) the total
-# kernel weight of its gas neighbours; per solid slot its body index, or -1 if not a source.
-Sources = namedtuple("Sources", ["rate", "total", "of_slot"])
+# Burning sources of the physical model (emission.py): per body its fuel rate [kg/s], the fuel
+# it owes (kg, waiting for room), its temperature and bounding sphere (centre, radius); per
+# solid slot its body index, or -1 if not a source; per emission site its world position,
+# velocity and body.
+Sources = namedtuple("Sources", ["rate", "of_slot", "owed", "temperature", "centre", "radius",
+                                 "site_x", "site_v", "site_source"])
+
+
+def no_sources(n_slots: int = 1) -> Sources:
+    """An empty set of sources (no body releases fuel)."""
+    return Sources(rate=np.zeros(1), of_slot=np.full(max(1, n_slots), -1, np.int32),
+                   owed=np.zeros(1),
+                   temperature=np.zeros(1), centre=np.zeros((1, 3)), radius=np.zeros(1),
+                   site_x=np.zeros((0, 3)), site_v=np.zeros((0, 3)),
+                   site_source=np.zeros(0, np.int32))
 
 
 def _array(name, capacity, dtype):
@@ -67,7 +77,6 @@ def allocate_fields(capacity: int, dtype) -> Fields:
     arrays = {name: _array(name, capacity, dtype) for name in Fields._fields}
     arrays["solid"][:] = GAS
     arrays["Y"][:] = 1.0
-    arrays["source_id"][:] = -1
     return Fields(**arrays)
 
 

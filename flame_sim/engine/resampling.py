@@ -157,8 +157,6 @@ def _copy_particle(f, src, dst):
     f.vol[dst] = f.vol[src]
     f.flame_nbr[dst] = f.flame_nbr[src]
     f.nbr_count[dst] = f.nbr_count[src]
-    f.source_w[dst] = f.source_w[src]
-    f.source_id[dst] = f.source_id[src]
     f.delete[dst] = 0
 
 
@@ -227,8 +225,6 @@ def apply(f, n, pending, proposals, limit, t_amb, rho0, drop_ghosts):
         f.solid[w] = GAS
         f.flame_nbr[w] = 0
         f.nbr_count[w] = 0
-        f.source_w[w] = 0.0
-        f.source_id[w] = -1
         f.delete[w] = 0
         w += 1
         added += 1

@@ -14,8 +14,9 @@ import time as _time
 import numba
 import numpy as np
 
-from .combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER
+from .combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER, radiative_loss_coefficient
 from .config import Scene
+from .emission import emission_sites
 from .kernels import kernel_coefficients
 from . import layout as lay
 from .model import FIELDS, ModelParameters, ParameterError
@@ -112,6 +113,8 @@ def coefficient_vector(p: ModelParameters, mass: float, wind=None) -> np.ndarray
     c[lay.K_POLY6:lay.K_LAPL_VISC + 1] = kernel_coefficients(h)
     c[lay.K_HEAT_PER_FUEL] = p.heat_of_combustion_j_kg / p.gas_heat_capacity_j_kg_k
     c[lay.K_LATTICE_HEAT], c[lay.K_LATTICE_VISC] = lattice_diagonals(p, mass)
+    c[lay.K_RADIATION] = radiative_loss_coefficient(
+        p.radiation_absorption_per_m, p.rest_density_kg_m3, p.gas_heat_capacity_j_kg_k)
     return c
 
 
@@ -197,6 +200,8 @@ class Simulation:
         self.ledger = np.zeros(lay.L_COUNT, dtype=np.float64)
         self._ledger_mark = (0.0, self.ledger.copy())
         self.sources = self._sources()
+        for b in self.bodies.values():
+            self._place_sites(b)
         self.wind = np.zeros(3)
         self.wind_external = False
         self.coeffs = self._coefficients(p)
@@ -215,15 +220,48 @@ class Simulation:
         self.sites = allocate_sites(5 * capacity)
 
     def _sources(self) -> Sources:
-        """The physical model's burning sources: per body its fuel rate (heat_release_w /
-        heat of combustion, kg/s), and per solid slot its body (or -1)."""
-        rate = np.zeros(max(1, len(self.bodies)))
+        """The physical model's burning sources (emission.py): per body its fuel rate
+        (heat_release_w / heat of combustion, kg/s), temperature and emission sites; per solid
+        slot its body (or -1)."""
+        p = self.params
+        n_bodies = max(1, len(self.bodies))
+        rate = np.zeros(n_bodies)
         of_slot = np.full(max(1, self.n_solid), -1, dtype=np.int32)
+        temperature = np.zeros(n_bodies)
+        self._site_local = {}
+        solids_world = self.fields.x[:self.n_solid]
         for b in self.bodies.values():
-            if b.spec.heat_release_w > 0.0:
-                rate[b.index] = b.spec.heat_release_w / self.params.heat_of_combustion_j_kg
+            if b.spec.heat_release_w > 0.0 and p.model == "physical":
+                rate[b.index] = b.spec.heat_release_w / p.heat_of_combustion_j_kg
                 of_slot[b.slots] = b.index
-        return Sources(rate=rate, total=np.zeros_like(rate), of_slot=of_slot)
+                temperature[b.index] = b.spec.temperature_k
+                self._site_local[b.index] = emission_sites(
+                    b.local, p.particle_spacing_m, solids_world,
+                    lambda pts, b=b: posed_points(pts, b.position, b.orientation))
+        n_sites = sum(len(v) for v in self._site_local.values())
+        site_source = np.concatenate(
+            [np.full(len(v), k, np.int32) for k, v in self._site_local.items()]
+        ) if n_sites else np.zeros(0, np.int32)
+        sources = Sources(rate=rate, of_slot=of_slot, owed=np.zeros(n_bodies), temperature=temperature,
+                          centre=np.zeros((n_bodies, 3)), radius=np.zeros(n_bodies),
+                          site_x=np.zeros((n_sites, 3)), site_v=np.zeros((n_sites, 3)),
+                          site_source=site_source)
+        return sources
+
+    def _place_sites(self, body):
+        """World positions and velocities of a source's emission sites at its pose."""
+        if body.index not in getattr(self, "_site_local", {}):
+            return
+        local = self._site_local[body.index]
+        rows = np.flatnonzero(self.sources.site_source == body.index)
+        self.sources.site_x[rows] = posed_points(local, body.position, body.orientation)
+        self.sources.site_v[rows] = rigid_velocities(local, body.orientation, body.linear,
+                                                     body.angular)
+        if len(local):
+            centre = self.sources.site_x[rows].mean(axis=0)
+            self.sources.centre[body.index] = centre
+            self.sources.radius[body.index] = float(
+                np.linalg.norm(self.sources.site_x[rows] - centre, axis=1).max())
 
     def _initial_gas(self) -> np.ndarray:
         g = self.scene.gas_block
@@ -325,6 +363,7 @@ class Simulation:
         local = self.solid_local[slots]
         f.x[idx] = posed_points(local, body.position, body.orientation)
         f.v[idx] = rigid_velocities(local, body.orientation, body.linear, body.angular)
+        self._place_sites(body)
 
     def _apply_controls(self, t0: float, t1: float):
         """Sample the scene's scripted inputs over [t0, t1]: the wind schedule and the paths of
@@ -473,7 +512,7 @@ class Simulation:
         stored_fuel = self.mass * float(f.F[:n][gas].sum())
         heat_in = led[lay.L_HEAT_RELEASED] + led[lay.L_HEAT_FROM_SOLIDS] + self._initial_heat
         fuel_in = led[lay.L_FUEL_INJECTED] + led[lay.L_FUEL_FROM_SOLIDS] + self._initial_fuel
-        heat_out = led[lay.L_HEAT_DELETED] + stored_heat
+        heat_out = led[lay.L_HEAT_DELETED] + led[lay.L_HEAT_RADIATED] + stored_heat
         fuel_out = led[lay.L_FUEL_BURNT] + led[lay.L_FUEL_DELETED] + stored_fuel
         if p.model == "paper":
             burnt = led[lay.L_HEAT_RELEASED] / (cp * p.heat_production_k_pt
@@ -483,6 +522,7 @@ class Simulation:
             "heat_released_j": float(led[lay.L_HEAT_RELEASED]),
             "heat_from_solids_j": float(led[lay.L_HEAT_FROM_SOLIDS]),
             "heat_deleted_j": float(led[lay.L_HEAT_DELETED]),
+            "heat_radiated_j": float(led[lay.L_HEAT_RADIATED]),
             "heat_stored_j": stored_heat,
             "heat_imbalance": float((heat_in - heat_out) / max(abs(heat_in), 1e-300)),
             "fuel_injected_kg": float(led[lay.L_FUEL_INJECTED]),
@@ -490,7 +530,7 @@ class Simulation:
             "fuel_burnt_kg": float(led[lay.L_FUEL_BURNT]),
             "fuel_deleted_kg": float(led[lay.L_FUEL_DELETED]),
             "fuel_stored_kg": stored_fuel,
-            "fuel_shortfall_kg": float(led[lay.L_FUEL_SHORTFALL]),
+            "fuel_owed_kg": float(self.sources.owed.sum()),  # emitted when there is room
             "fuel_imbalance": float((fuel_in - fuel_out) / max(abs(fuel_in), 1e-300)),
         }
 

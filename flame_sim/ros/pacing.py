@@ -12,6 +12,7 @@ frame is emitted when the clock has advanced one publish period since the last.
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -160,6 +161,7 @@ class SimulationLoop:
         origin_ref = origin_sim = 0.0
         next_frame = 0.0
         last_now = None
+        last_emitted = -math.inf
         while not c.stop.is_set():
             ref_ns = self._reference()
             if ref_ns is None:
@@ -170,10 +172,12 @@ class SimulationLoop:
             if last_now is None:
                 with self.lock:
                     self._emit(ref_ns)
+                    last_emitted = sim.time
             went_back = last_now is not None and now < last_now   # an outside clock's reset
             last_now = now
             if c.rebase or went_back:
                 c.rebase = False
+                last_emitted = -math.inf   # a reset may restart the simulation time
                 origin_ref, origin_sim = now, sim.time
                 next_frame = now + 1.0 / c.publish_rate_hz
                 window.clear()
@@ -208,7 +212,11 @@ class SimulationLoop:
                 continue
             now = last_now = ref_ns * 1e-9   # the reading that reached the frame time
             with self.lock:
-                self._emit(ref_ns)
+                # a machine too slow for one chunk per period: no step since the last frame,
+                # so no new frame (the same simulation time twice would repeat a stamp)
+                if sim.time > last_emitted:
+                    self._emit(ref_ns)
+                    last_emitted = sim.time
             window.append((now, sim.time))
             while window and now - window[0][0] > RTF_WINDOW_S:
                 window.pop(0)

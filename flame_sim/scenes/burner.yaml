@@ -9,11 +9,16 @@ duration_s: 4.0
 parameters:
   particle_spacing_m: 0.015
   sound_speed_m_s: 7.3
+  max_dt_s: 0.01
+paper_parameters:
   kinematic_viscosity_m2_s: 3.0e-3
   heat_diffusivity_k_h: 4.0e-3
   fuel_diffusivity_k_f: 1.5e-6
   reaction_rate_k_rs: 0.004
-  max_dt_s: 0.01
+physical_parameters:            # 15 mm particles resolve no laminar mixing layer: an effective
+  kinematic_viscosity_m2_s: 1.0e-3  # (eddy) transport, 20x the candle's, the value whose flame
+  heat_diffusivity_k_h: 1.0e-3  # height matched Heskestad's at 5 kW (README, "Physical model")
+  fuel_diffusivity_k_f: 4.0e-7  # k_f T = k_h / 2.5 at 1000 K, as the candle's
 solids:
   - name: burner
     shape: box

@@ -3,6 +3,8 @@ description: >
   A single candle in still air (paper fig. 6): a hot, fuelled wick on a cold wax body.
   The flame forms by itself and settles into a steady state a few centimetres tall.
 duration_s: 3.0
+physical_parameters:            # the physical model resolves the flame's mixing layer only
+  particle_spacing_m: 0.0015    # from about 1.5 mm (README, "Physical model"; bench/model_gates.py)
 solids:
   - name: wick
     shape: cylinder

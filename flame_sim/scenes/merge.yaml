@@ -3,6 +3,8 @@ description: >
   A two-wick candle (paper fig. 9): the wicks stand 20 mm apart on one wax block; their two
   flames lean together and merge smoothly into one wider flame within about 0.1 s.
 duration_s: 3.0
+physical_parameters:            # the physical model resolves the flame's mixing layer only
+  particle_spacing_m: 0.0015    # from about 1.5 mm (README, "Physical model"; bench/model_gates.py)
 solids:
   - name: wick_left
     shape: cylinder

@@ -5,6 +5,8 @@ description: >
   grows back. The plate is kinematic: its scripted path is replaced by poses on
   solids/plate/pose when the ROS node receives them.
 duration_s: 4.5
+physical_parameters:            # the physical model resolves the flame's mixing layer only
+  particle_spacing_m: 0.0015    # from about 1.5 mm (README, "Physical model"; bench/model_gates.py)
 solids:
   - name: wick
     shape: cylinder

@@ -4,6 +4,8 @@ description: >
   and falls again. While it blows, the flame bends downwind and shrinks as its heat is carried
   away; afterwards it stands up again. A wind on the ROS topic replaces the schedule.
 duration_s: 4.5
+physical_parameters:            # the physical model resolves the flame's mixing layer only
+  particle_spacing_m: 0.0015    # from about 1.5 mm (README, "Physical model"; bench/model_gates.py)
 wind:                           # [t, vx, vy, vz] m/s, piecewise linear
   - [0.0, 0.0, 0.0, 0.0]
   - [1.5, 0.0, 0.0, 0.0]

@@ -3,13 +3,17 @@ make the flame converge to physics (issue 8), each a small cited function:
 
 - conservative transport: heat, fuel and oxidiser exchange with the symmetric pair weight
   2m/(rho_i + rho_j), so the exchange alone conserves them (combustion.symmetric_pair_volume);
-- heat release as an input: a burning source injects fuel vapour at the rate its scene sets
-  (heat_release_w / heat of combustion) into the gas within h of it, weighted by the kernel
-  (combustion.inject_fuel); solids exchange heat but no fuel with the gas;
+- heat release as an input: a burning source emits particles of pure fuel vapour at the rate
+  its scene sets (heat_release_w / heat of combustion), a Stefan outflow that pushes the air
+  away (emission.py); solids exchange heat but no fuel with the gas;
 - fuel meets air: an oxidiser fraction Y (1 in fresh air), a second-order reaction
   fuel + s air -> products wherever T > T_ignite (combustion.burning_fuel_burnt), whatever the
   fuel amount, bounded by the adiabatic flame temperature (combustion.cap_at_adiabatic);
 - Archimedes buoyancy g (1 - T_amb / T) (combustion.archimedes_buoyancy);
+- the optically thin radiative loss of the products (combustion.radiative_cooling), with the
+  thermal camera's absorption coefficient;
+- transport matched to a real flame's: the diffusivities are the products rho D of hot gas
+  over the model's constant rho_0 (MODEL_DEFAULTS in model.py);
 - an ambient that pushes back: ghost air at rho_0, zero (ambient) pressure and the wind's
   velocity around the gas (ghost_air.py, after Schechter and Bridson 2012), so the gas has full
   neighbourhoods, sits near rho_0, and the pressure acts without the clamp.
@@ -20,19 +24,20 @@ from numba import njit, prange
 
 from .. import resampling
 from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiabatic,
-                          inject_fuel, is_flame, laplacian_weight, symmetric_pair_volume,
+                          is_flame, laplacian_weight, radiative_cooling, symmetric_pair_volume,
                           wind_relaxation_factor)
+from ..emission import emit_fuel_vapour
 from ..ghost_air import regenerate_ghosts
 from ..kernels import grad_poly6_factor, poly6
 from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, C_STEPS,
                       K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY,
                       K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL, K_KF, K_KH, K_LAPL_VISC,
-                      K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6, K_RESAMPLE, K_RHO0,
-                      K_SPACING, K_STIFFNESS, K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE,
-                      K_WX, K_WY, K_WZ, L_FUEL_BURNT, L_FUEL_INJECTED, L_FUEL_SHORTFALL,
-                      L_HEAT_FROM_SOLIDS, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
-                      M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
-                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
+                      K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6, K_RADIATION, K_RESAMPLE,
+                      K_RHO0, K_SPACING, K_STIFFNESS, K_STOICH, K_TAMB, K_TAU, K_TCAP,
+                      K_TIGNITE, K_WX, K_WY, K_WZ, L_FUEL_BURNT, L_FUEL_INJECTED,
+                      L_HEAT_FROM_SOLIDS, L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX,
+                      M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX,
+                      STATUS_DONE, STATUS_MAX_STEPS, STATUS_NEED_CAPACITY, T_DT, T_NOW)
 from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
@@ -41,22 +46,17 @@ from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
 from ..threads import PARALLEL
 from .paper import FASTMATH, MIN_DISTANCE_FRACTION, max_speed
 
-# A particle takes at most this fraction of pure fuel per step; the rest of a source's fuel is
-# counted as shortfall (only possible before the gas around a source has formed).
-MAX_INJECTED_FRACTION = 0.5
 # Resampling spares gas holding more fuel than this (it still burns where it meets air).
 KEEP_FUEL_ABOVE = 1e-3
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
-                 nbr_count, source_w, source_id):
+def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nbr_count):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (unclamped by default: with ghost air there is no free surface to clump).
     Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
     solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
-    gas/solid neighbours, and each gas particle's kernel weight of burning-source particles
-    (which source: source_of_slot[solid slot], -1 for none). Returns max gas density. The
+    gas/solid neighbours. Returns max gas density. The
     outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
     h = c[K_H]
     h2 = h * h
@@ -70,8 +70,6 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
     rho_max = 0.0
     for i in prange(n):
         kind = s.solid[i]
-        source_w[i] = 0.0
-        source_id[i] = -1
         if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
             rho[i] = rho0
             vol[i] = mass / rho0
@@ -82,8 +80,6 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
         acc = 0.0
         flames = 0
         count = 0
-        src_w = 0.0
-        src = -1
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
         xi2 = s.x[i, 2]
@@ -108,9 +104,6 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
                     count += 1
                     if is_flame(s.T[j], s.F[j], t_ign, f_min):
                         flames += 1
-                    if kj >= 0 and source_of_slot[kj] >= 0:
-                        src_w += w
-                        src = source_of_slot[kj]
         flame_nbr[i] = flames
         nbr_count[i] = count
         if kind == GAS:
@@ -118,8 +111,6 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
             rho[i] = r
             vol[i] = mass / r
             p[i] = pressure_state_equation(r, rho0, c[K_STIFFNESS], clamp)
-            source_w[i] = src_w
-            source_id[i] = src
             rho_max = max(rho_max, r)
         else:
             rho[i] = rho0
@@ -128,31 +119,19 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
     return rho_max
 
 
-@njit(cache=True)
-def source_shares(f, n, sources):
-    """Per source: the total kernel weight of its gas neighbours (sources.total), so that each
-    gets its share of the source's fuel; a source with no gas next to it gets 0."""
-    for k in range(sources.total.shape[0]):
-        sources.total[k] = 0.0
-    for i in range(n):
-        k = f.source_id[i]
-        if k >= 0:
-            sources.total[k] += f.source_w[i]
-
-
 # Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
 # (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
 # compiles in parallel but runs at half the speed per particle (measured on the dam break).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
     normal of gas and solids, and the conservative exchange of heat (with gas and solids),
     fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
-    the fuel of the sources (sources.rate kg/s, sources.total weight) and the reaction in closed
-    form. Ghost air and solids move with their velocity. Returns (max |a|, the operators'
-    largest diagonals (visc, heat, fuel), released heat / (m c_p), heat from solids / m, fuel
-    injected / m, fuel burnt / m, fuel short / m)."""
+    the reaction in closed form and the products' radiative loss. Ghost air and solids move
+    with their velocity. Returns (max |a|, the operators' largest diagonals (visc, heat,
+    fuel), released heat / (m c_p), heat from solids / m, fuel burnt / m, radiated heat /
+    (m c_p))."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -178,9 +157,8 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
     dfuel = 0.0
     released = 0.0
     heat_solids = 0.0
-    injected = 0.0
     burnt_total = 0.0
-    short = 0.0
+    radiated = 0.0
     for i in prange(n):
         kind = s.solid[i]
         is_gas = kind == GAS
@@ -293,14 +271,6 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
         temp = T_i + dT * dt
         fuel_now = max(F_i + dF * dt, 0.0)
         air = min(max(Y_i + dY * dt, 0.0), 1.0)
-        k = f.source_id[i]
-        if k >= 0 and sources.total[k] > 0.0:
-            want = sources.rate[k] * dt * f.source_w[i] / sources.total[k] / mass
-            alpha = min(want, MAX_INJECTED_FRACTION)
-            short += want - alpha
-            before = fuel_now
-            fuel_now, air = inject_fuel(fuel_now, air, alpha)
-            injected += fuel_now - before
         if T_i > t_ign:
             burnt = burning_fuel_burnt(fuel_now, air, c[K_BURN], stoich, dt)
             burnt = cap_at_adiabatic(burnt, temp, q, c[K_TCAP])
@@ -309,12 +279,17 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
             temp += q * burnt
             released += q * burnt
             burnt_total += burnt
+        # the emitters are the products (CO2, H2O and the soot of the flame zone): neither
+        # fresh air nor fuel vapour radiates
+        products = max(1.0 - fuel_now - air, 0.0)
+        cooled = radiative_cooling(temp, t_amb, c[K_RADIATION] * products, dt)
+        temp += cooled
+        radiated -= cooled
         f.T[i] = max(temp, 1.0)
         f.F[i] = fuel_now
         f.Y[i] = air
         f.solid[i] = kind
-    return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, injected,
-            burnt_total, short)
+    return math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, burnt_total, radiated
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -326,7 +301,6 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
     code; releases the GIL."""
     capacity = f.x.shape[0]
     mass = c[K_MASS]
-    source_of_slot = sources.of_slot
     for _ in range(max_steps):
         remaining = t_end - monitor[T_NOW]
         if remaining <= 1e-12 * max(1.0, abs(t_end)):
@@ -344,20 +318,20 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         n = counters[C_N]
         dt, code = choose_dt(c, monitor, remaining)
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, source_of_slot, f.rho,
-                               f.vol, f.p, f.flame_nbr, f.nbr_count, f.source_w, f.source_id)
-        source_shares(f, n, sources)
-        (amax, dvisc, dheat, dfuel, released, heat_solids, injected, burnt,
-         short) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, sources)
-        for k in range(sources.rate.shape[0]):
-            if sources.rate[k] > 0.0 and sources.total[k] <= 0.0:
-                short += sources.rate[k] * dt / mass  # a source with no gas next to it yet
+        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, f.rho, f.vol, f.p,
+                               f.flame_nbr, f.nbr_count)
+        (amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
+         radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+        n_now, emitted, emitted_heat = emit_fuel_vapour(f, n, capacity, sources, mass,
+                                                        c[K_SPACING], c[K_TAMB], dt)
+        counters[C_N] = n_now
         cp = c[K_CP]
         ledger[L_HEAT_RELEASED] += mass * cp * released
-        ledger[L_HEAT_FROM_SOLIDS] += mass * cp * heat_solids
-        ledger[L_FUEL_INJECTED] += mass * injected
+        # the vapour's enthalpy is heat the source brings in, like the heat it conducts
+        ledger[L_HEAT_FROM_SOLIDS] += mass * cp * (heat_solids + emitted_heat)
+        ledger[L_FUEL_INJECTED] += emitted
         ledger[L_FUEL_BURNT] += mass * burnt
-        ledger[L_FUEL_SHORTFALL] += mass * short
+        ledger[L_HEAT_RADIATED] += mass * cp * radiated
         monitor[M_RHO_MAX] = rho_max
         monitor[M_TMAX] = max_gas_temperature(f, n)
         monitor[M_AMAX] = amax
@@ -370,6 +344,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         if code != 8:
             counters[C_DT_LIMIT] = code
         counters[C_STEPS] += 1
+        if n_now >= capacity:
+            return STATUS_NEED_CAPACITY  # the step is whole: grow, then go on
         if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
             resampling.mark_deletions(f, n, KEEP_FUEL_ABOVE, c[K_TIGNITE])
             counters[C_PROPOSALS] = resampling.propose_additions(
