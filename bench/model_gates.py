@@ -4,9 +4,15 @@
   change stored (and the same for fuel), as `Simulation.books()` keeps them;
 - heat release against the scene's set point (physical model: the sources' heat_release_w);
 - the hottest gas particle of the run (the ceiling is 2,300 K);
-- the candle at 3, 2 and 1.5 mm: Q, visible height and width (percentiles of the flame
-  particles, after a 1 s spin-up, averaged over the next second), the gas density (share within
-  5 % of rho_0, share with p > 0), and the cost per simulated second (wall time of the loop).
+- the candle on a ladder of spacings (paper model 3, 2, 1.5 mm; physical model 2, 1.5, 1.25,
+  1 mm, since it resolves its mixing layer only from about 1.5 mm): Q, visible height and width
+  (percentiles of the flame particles, after a 1 s spin-up, averaged over the next second), the
+  99th percentile of the flame temperature, the gas density (share within 5 % of rho_0, share
+  with p > 0), the cost per simulated second (wall time of the loop), and from the three finest
+  grids the observed order, Richardson's value and the grid-convergence index (bench/stats.py);
+- the merge (each model at its scene resolution): the time-averaged emission (T^4) of the flame
+  particles across the wicks above the flames' mid-height, its peaks (local maxima above half
+  the highest, on a 2 mm binning), and the merged flame's height against one candle's.
 
 Run: python bench/model_gates.py [--quick]   (or: flame-sim bench model_gates)
 """
@@ -19,6 +25,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from provenance import stamp  # noqa: E402
+import stats  # noqa: E402
 from common import cli, pyplot, save_figure, write_csv  # noqa: E402
 from flame_sim.engine.config import SCENE_NAMES, load_scene  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
@@ -65,6 +72,9 @@ def scene_books(name, model, duration):
             "finite": st["finite"]}
 
 
+LADDERS = {"paper": (0.003, 0.002, 0.0015), "physical": (0.002, 0.0015, 0.00125, 0.001)}
+
+
 def candle_ladder(model, spacing, spin_up, window):
     sim = Simulation(load_scene("candle", {"model": model, "particle_spacing_m": spacing,
                                            "max_particles": 60000}))
@@ -92,6 +102,61 @@ def candle_ladder(model, spacing, spin_up, window):
             "wall_per_sim_s": wall / window}
 
 
+def merge_profile(model, spin_up, window, bin_m=0.002):
+    """The merge at the model's scene resolution: emission across x above mid-height, its
+    peaks, and the flame height (flame_shape), time-averaged; the single candle's height at
+    the same resolution for the ratio."""
+    sim = Simulation(load_scene("merge", {"model": model}))
+    sim.advance(spin_up)
+    edges = np.arange(-0.03, 0.03 + 1e-9, bin_m)
+    light = np.zeros(len(edges) - 1)
+    heights = []
+    while sim.time < spin_up + window - 1e-9:
+        sim.advance(1 / 30)
+        x, T, _ = sim.flame_particles()
+        if len(x) < 5:
+            continue
+        h, _ = flame_shape(sim)
+        heights.append(h)
+        base = x[:, 2].min()
+        upper = x[:, 2] > base + 0.5 * h
+        light += np.histogram(x[upper, 0], edges, weights=T[upper] ** 4)[0]
+    smooth = np.convolve(light, np.ones(3) / 3, mode="same")
+    top = smooth.max() if smooth.size else 0.0
+    peaks = [i for i in range(1, len(smooth) - 1)
+             if smooth[i] >= smooth[i - 1] and smooth[i] > smooth[i + 1] and smooth[i] > 0.5 * top]
+    candle = Simulation(load_scene("candle", {"model": model}))
+    candle.advance(spin_up)
+    single = []
+    while candle.time < spin_up + window - 1e-9:
+        candle.advance(1 / 30)
+        single.append(flame_shape(candle)[0])
+    centre = 0.5 * (edges[1:] + edges[:-1])
+    return {"model": model, "spacing_m": sim.params.particle_spacing_m,
+            "peaks_above_mid_height": len(peaks),
+            "peak_x_m": ";".join(f"{centre[i]:.3f}" for i in peaks),
+            "single_peaked": len(peaks) == 1, "merged_height_m": float(np.mean(heights)),
+            "candle_height_m": float(np.mean(single)),
+            "height_ratio": float(np.mean(heights) / np.mean(single)),
+            "profile": ";".join(f"{v / top:.3f}" for v in smooth) if top > 0 else ""}
+
+
+def convergence_of(ladder, model):
+    """Observed order, Richardson value and GCI of Q, height and width on the 3 finest grids."""
+    rows = sorted((r for r in ladder if r["model"] == model), key=lambda r: -r["spacing_m"])
+    h = [r["spacing_m"] for r in rows]
+    out = []
+    for key in ("Q_w", "height_m", "width_m", "flame_T_p99_k"):
+        f = [r[key] for r in rows]
+        g = stats.grid_convergence(h, f, p_bounds=(0.5, 2.0))
+        change = {f"change_{a * 1e3:g}_to_{b * 1e3:g}_mm": (fb - fa) / fa
+                  for a, b, fa, fb in zip(h, h[1:], f, f[1:])}
+        out.append({"model": model, "observable": key, "observed_order": g["p"],
+                    "f_ext": g["f_ext"], "gci_fine": g["gci_fine"],
+                    "convergence": g["kind"], **change})
+    return out
+
+
 def run(out: Path, quick: bool = False):
     out = Path(out)
     duration = 0.3 if quick else 2.0
@@ -102,14 +167,20 @@ def run(out: Path, quick: bool = False):
             books.append(scene_books(name, model, duration))
             print(books[-1], flush=True)
     ladder = []
-    spacings = (0.003,) if quick else (0.003, 0.002, 0.0015)
     spin, window = (0.1, 0.1) if quick else (1.0, 1.0)
-    for spacing in spacings:
-        for model in MODELS:
+    for model in MODELS:
+        for spacing in ((0.003, 0.0026, 0.0022) if quick else LADDERS[model]):
             ladder.append(candle_ladder(model, spacing, spin, window))
             print(ladder[-1], flush=True)
+    grid = [g for model in MODELS for g in convergence_of(ladder, model)]
+    merge = [] if quick else [merge_profile(model, 1.0, 1.5) for model in MODELS]
+    for row in grid + merge:
+        print(row, flush=True)
     files = [write_csv(out / "model_gates_books.csv", books),
-             write_csv(out / "model_gates_candle.csv", ladder)]
+             write_csv(out / "model_gates_candle.csv", ladder),
+             write_csv(out / "model_gates_convergence.csv", grid)]
+    if merge:
+        files.append(write_csv(out / "model_gates_merge.csv", merge))
     plt = pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(12, 3.6))
     for model, mark in (("paper", "o-"), ("physical", "s-")):
