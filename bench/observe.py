@@ -57,7 +57,7 @@ FAMILIES = {
 
 # --quick: the candle on a coarse ladder, short window (a smoke test of the machinery)
 QUICK_FAMILY = replace(FAMILIES["candle"], ladder_m=(0.003, 0.0026, 0.0022), spin_up_s=0.15,
-                       window_s=0.2)
+                       window_s=0.2, physical_ladder_m=())
 
 
 def unknown_parameters(overrides: dict) -> list:

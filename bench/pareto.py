@@ -2,9 +2,10 @@
 METHODS runs at each spacing of the family's ladder (its finest grid left to the convergence
 study); cost is wall seconds per simulated second of the sampled window (compiled loop, one
 core), error the mean over Q, visible height and visible width of |value - extrapolated| /
-|extrapolated|, the extrapolated value being the convergence study's Richardson value for the
-default method (bench/convergence.py; read from its results when they were made on this
-engine, run here otherwise). One chart per family: a curve per method across resolutions,
+|extrapolated|, the extrapolated value being the convergence study's Richardson value of the
+method's own flame model (bench/convergence.py; read from its results when they were made on
+this engine, run here otherwise): the paper model's methods against the paper model's
+converged flame, the physical model's against its own. One chart per family: a curve per method across resolutions,
 real time (cost 1) marked, the default highlighted, the Pareto front of all points drawn.
 
 Full run: about 20-30 minutes on one core (12 methods x 3 spacings x 3 families, plus the
@@ -64,21 +65,30 @@ QUICK_METHODS = ("default", "cfl 0.8", "paper model")
 OBSERVABLES = convergence.OBSERVABLES
 
 
-def family_ladder(family, quick):
-    """Every grid but the convergence study's finest (the costliest; the reference is its
-    extrapolation)."""
-    ladder = sorted(family.ladder_m, reverse=True)
+def family_ladder(family, quick, model="paper"):
+    """Every grid of the model's ladder but the convergence study's finest (the costliest;
+    the reference is its extrapolation)."""
+    ladder = sorted(family.ladder_for(model), reverse=True)
     return ladder[:2] if quick else ladder[:-1]
 
 
-def reference(out, name, family, quick):
-    """({observable: reference value}, {observable: 'richardson' or 'finest grid'}, source)."""
-    ref = convergence.load_reference(out, name, quick)
+def method_model(family, over):
+    """The flame model a method runs: its own 'model' override, else the scene's."""
+    return over.get("model", load_scene(family.scene).parameters.model)
+
+
+def reference(out, name, family, quick, model="paper"):
+    """({observable: reference value}, {observable: 'richardson' or 'finest grid'}, source)
+    of `model`: each model's error is against its own converged value (the two models are
+    different physics; the error is the numerical one)."""
+    ref = convergence.load_reference(out, name, quick, method=model)
     if ref is not None:
-        print(f"[pareto] {name}: reference from {out}/{convergence.REFERENCE_FILE}", flush=True)
+        print(f"[pareto] {name} ({model}): reference from {out}/{convergence.REFERENCE_FILE}",
+              flush=True)
         return ref[0], ref[1], "convergence results"
-    print(f"[pareto] {name}: no current convergence results; running its ladder", flush=True)
-    _, refs, _, _, _ = convergence.study_family(family)
+    print(f"[pareto] {name} ({model}): no current convergence results; running its ladder",
+          flush=True)
+    _, refs, _, _, _ = convergence.study_family(family, {"model": model}, label=model)
     return ({r["observable"]: r["f_ext"] for r in refs},
             {r["observable"]: r["reference"] for r in refs}, "convergence ladder run here")
 
@@ -119,8 +129,7 @@ def run(out: Path, quick: bool = False, families=None):
     methods = {k: METHODS[k] for k in QUICK_METHODS} if quick else METHODS
     rows, skipped, ref_source = [], [], {}
     for name, fam in chosen.items():
-        ref, kinds, source = reference(out, name, fam, quick)
-        ref_source[name] = {"source": source, "kinds": kinds}
+        refs = {}
         for method, over in methods.items():
             unknown = unknown_parameters(over)
             base = load_scene(fam.scene).parameters
@@ -135,14 +144,22 @@ def run(out: Path, quick: bool = False, families=None):
                           f"{', '.join(unknown)}", flush=True)
                     skipped.append({"method": method, "unknown": unknown})
                 continue
-            for d in family_ladder(fam, quick):
+            model = method_model(fam, over)
+            if model not in refs:
+                refs[model] = reference(out, name, fam, quick, model)
+                ref_source[f"{name} ({model})"] = {"source": refs[model][2],
+                                                   "kinds": refs[model][1]}
+            ref = refs[model][0]
+            for d in family_ladder(fam, quick, model):
                 rows.append(measure(fam, method, over, d, ref))
+                rows[-1]["model"] = model
                 print(f"[pareto] {name} {method} {d * 1e3:.3g} mm: cost "
                       f"{rows[-1]['cost_wall_per_sim_s']:.3g}, error {rows[-1]['error']:.3g}",
                       flush=True)
-        for key in OBSERVABLES:
-            rows.append({"family": name, "method": f"reference ({kinds[key]})",
-                         "spacing_m": 0.0, key: ref[key]})
+        for model, (ref, kinds, _) in refs.items():
+            for key in OBSERVABLES:
+                rows.append({"family": name, "method": f"reference ({kinds[key]})",
+                             "model": model, "spacing_m": 0.0, key: ref[key]})
     front_rows = [r for r in rows if "error" in r]
     mask = np.zeros(len(front_rows), bool)
     for name in chosen:
