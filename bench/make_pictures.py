@@ -24,13 +24,21 @@ PICTURES = {
     "passing_plate": ("passing_plate", 2.0, "paper fig. 7: a cold plate cuts through"),
     "wind": ("wind", 2.8, "paper fig. 8: the wind bends the flame"),
     "merge": ("merge", 3.0, "paper fig. 9: two flames merged into one"),
+    # the physical model at its scenes' 1.5 mm (`--model physical`)
+    "physical_candle": ("candle", 3.0, "the physical model's steady candle"),
+    "physical_passing_plate": ("passing_plate", 2.0, "the physical model: the plate"),
+    "physical_wind": ("wind", 2.6, "the physical model: the wind bends the flame"),
+    "physical_merge": ("merge", 2.0, "the physical model: two wicks 20 mm apart"),
+    "physical_burner": ("burner", 3.0, "the physical model: the 5 kW burner"),
 }
 
 
 def command(name: str, out: Path) -> list:
     scene, duration, _ = PICTURES[name]
+    model = ["--model", "physical"] if name.startswith("physical_") else []
     return [str(Path(sys.executable).parent / "flame-sim"), "run", "--scene", scene,
-            "--duration", str(duration), "--render", str(out / f"{name}.png"), "--json"]
+            "--duration", str(duration), "--render", str(out / f"{name}.png"), "--json",
+            "--no-sensors"] + model
 
 
 def main(argv=None) -> int:

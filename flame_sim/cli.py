@@ -12,7 +12,7 @@ import sys
 import time
 
 from .engine.config import DEFAULT_SCENE, SceneError, load_overrides, load_scene
-from .engine.model import ParameterError
+from .engine.model import MODELS, ParameterError
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -23,6 +23,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a shipped scene name (candle, burner, merge, passing_plate, wind) or "
                           "a scene YAML path")
     run.add_argument("--config", help="YAML of parameter overrides")
+    run.add_argument("--model", choices=MODELS,
+                     help="the flame model (default: the scene's, else 'paper'); with it the "
+                          "scene's block for that model applies (the physical model: 1.5 mm)")
     run.add_argument("--duration", type=float, help="simulated seconds (default: the scene's)")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-particles", type=int)
@@ -90,7 +93,10 @@ def run_scene(args) -> dict:
     from .engine.simulation import Simulation
     from .io.recording import signals
 
-    scene = load_scene(args.scene, load_overrides(args.config))
+    overrides = load_overrides(args.config)
+    if args.model:
+        overrides = {**overrides, "model": args.model}
+    scene = load_scene(args.scene, overrides)
     duration = scene.duration_s if args.duration is None else args.duration
     if not duration >= 0:
         raise SceneError(f"--duration: must be >= 0, got {duration}")

@@ -75,6 +75,20 @@ def test_run_prints_final_statistics_as_json():
     assert stats["flame_particles"] > 0 and stats["steps"] > 100
 
 
+def test_run_model_flag_selects_the_model_and_its_scene_block():
+    out = subprocess.run([FLAME_SIM, "run", "--scene", "candle", "--duration", "0.1", "--json",
+                          "--model", "physical", "--no-sensors"], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    stats = json.loads(out.stdout.strip().splitlines()[-1])
+    assert stats["model"] == "physical" and stats["ghost_particles"] > 0
+    # the candle's physical_parameters: 1.5 mm, so more particles than the paper's 3 mm
+    assert load_scene("candle", {"model": "physical"}).parameters.particle_spacing_m == 0.0015
+    bad = subprocess.run([FLAME_SIM, "run", "--model", "magic"], capture_output=True, text=True,
+                         timeout=600)
+    assert bad.returncode == 2 and "invalid choice" in bad.stderr
+
+
 def test_run_refuses_bad_input_with_a_clear_error(tmp_path):
     bad = tmp_path / "p.yaml"
     bad.write_text("cfl_number: 7\n")
