@@ -1,7 +1,8 @@
 """Stress runs (issue 5, 'Stability'): a solid teleported into the flame, a wind step from 0 to
 30 m/s, a temperature of 1e5 K injected, all gas particles at one point, and the particle
 budget binding for a long time. Each case records whether the engine stayed finite and whether
-the flame recovered. tests/test_stress.py runs the same cases, shorter.
+the flame recovered; both models, each at its scenes' resolution. tests/test_stress.py runs the
+same cases, shorter.
 
 Run: python bench/stress.py [--quick]   (or: flame-sim bench stress)
 """
@@ -33,17 +34,18 @@ def health(sim: Simulation) -> dict:
             "flame_height_m": st["flame_height_m"], "budget_hits": st["budget_hits"]}
 
 
-def _settled_candle(settle_s, scene="candle", **over):
-    sim = Simulation(load_scene(scene, overrides=over or None))
+def _settled_candle(settle_s, scene="candle", model="paper", **over):
+    sim = Simulation(load_scene(scene, overrides={"model": model, **over}))
     sim.advance(settle_s)
     return sim
 
 
 def _result(case, sim, before, during, after, t0, extra=None):
+    """One row; the model is the run's (sim.params.model)."""
     ok_finite = before["finite"] and during["finite"] and after["finite"]
     recovered = (after["finite"] and after["flame_particles"] >= 0.3 * before["flame_particles"]
                  and after["max_speed_m_s"] < SPEED_BOUND)
-    row = {"case": case, "finite_throughout": ok_finite, "recovered": recovered,
+    row = {"case": case, "model": sim.params.model, "finite_throughout": ok_finite, "recovered": recovered,
            "flame_before": before["flame_particles"], "flame_during": during["flame_particles"],
            "flame_after": after["flame_particles"],
            "height_before_m": before["flame_height_m"], "height_after_m": after["flame_height_m"],
@@ -56,11 +58,11 @@ def _result(case, sim, before, during, after, t0, extra=None):
     return row
 
 
-def teleport_solid(settle_s=1.0, hold_s=0.3, recover_s=1.0):
+def teleport_solid(settle_s=1.0, hold_s=0.3, recover_s=1.0, model="paper"):
     """The passing plate jumps from far away into the middle of the flame (no velocity: a
     teleport), stays a while, and jumps out again."""
     t0 = time.perf_counter()
-    sim = _settled_candle(settle_s, "passing_plate")
+    sim = _settled_candle(settle_s, "passing_plate", model)
     before = health(sim)
     q = [0.0, 0.0, 0.0, 1.0]
     sim.drive_solid("plate", [0.0, 0.0, 0.02], q)
@@ -71,9 +73,9 @@ def teleport_solid(settle_s=1.0, hold_s=0.3, recover_s=1.0):
     return _result("solid teleported into the flame", sim, before, during, health(sim), t0)
 
 
-def wind_step(settle_s=1.0, hold_s=0.5, recover_s=1.5, speed=30.0):
+def wind_step(settle_s=1.0, hold_s=0.5, recover_s=1.5, speed=30.0, model="paper"):
     t0 = time.perf_counter()
-    sim = _settled_candle(settle_s)
+    sim = _settled_candle(settle_s, model=model)
     before = health(sim)
     sim.set_wind([speed, 0.0, 0.0])
     sim.advance(hold_s)
@@ -83,10 +85,10 @@ def wind_step(settle_s=1.0, hold_s=0.5, recover_s=1.5, speed=30.0):
     return _result(f"wind step 0 -> {speed:g} m/s", sim, before, during, health(sim), t0)
 
 
-def hot_spot(settle_s=1.0, recover_s=1.0, temperature=1e5):
+def hot_spot(settle_s=1.0, recover_s=1.0, temperature=1e5, model="paper"):
     """Ten gas particles of the flame set to 1e5 K between two steps."""
     t0 = time.perf_counter()
-    sim = _settled_candle(settle_s)
+    sim = _settled_candle(settle_s, model=model)
     before = health(sim)
     idx = np.flatnonzero(sim.flame_mask())[:10]
     sim.fields.T[idx] = temperature
@@ -96,10 +98,10 @@ def hot_spot(settle_s=1.0, recover_s=1.0, temperature=1e5):
     return _result(f"T = {temperature:g} K injected", sim, before, during, health(sim), t0)
 
 
-def one_point(settle_s=1.0, recover_s=1.0):
+def one_point(settle_s=1.0, recover_s=1.0, model="paper"):
     """Every gas particle moved onto one point just above the wick."""
     t0 = time.perf_counter()
-    sim = _settled_candle(settle_s)
+    sim = _settled_candle(settle_s, model=model)
     before = health(sim)
     gas = np.flatnonzero(sim.fields.solid[:sim.n] < 0)
     sim.fields.x[gas] = [0.0, 0.0, 0.012]
@@ -110,15 +112,15 @@ def one_point(settle_s=1.0, recover_s=1.0):
     return _result("all gas particles at one point", sim, before, during, health(sim), t0)
 
 
-def budget_hit(settle_s=0.5, long_s=30.0, spare=60):
+def budget_hit(settle_s=0.5, long_s=30.0, spare=60, model="paper"):
     """A budget far below what the candle wants (solids + `spare` gas particles), from the
     start and for a long time; then the budget is lifted and the flame must grow back to what
     an unconstrained candle has."""
     t0 = time.perf_counter()
-    free = _settled_candle(settle_s)
+    free = _settled_candle(settle_s, model=model)
     before = health(free)
     budget = free.n_solid + spare
-    sim = Simulation(load_scene("candle", overrides={"max_particles": budget}))
+    sim = Simulation(load_scene("candle", overrides={"model": model, "max_particles": budget}))
     most = 0
     done = 0.0
     while done < long_s - 1e-9:
@@ -136,21 +138,23 @@ def budget_hit(settle_s=0.5, long_s=30.0, spare=60):
 
 
 CASES = (teleport_solid, wind_step, hot_spot, one_point, budget_hit)
+MODELS = ("paper", "physical")  # each at its scenes' resolution (physical: 1.5 mm)
 
 
 def run(out: Path, quick: bool = False):
     out = Path(out)
     rows = []
-    for case in CASES:
+    for model, case in ((m, c) for m in MODELS for c in CASES):
         if quick:
             kw = {"settle_s": 0.1}
             kw.update({budget_hit: {"long_s": 0.5}, wind_step: {"hold_s": 0.1, "recover_s": 0.2},
                        teleport_solid: {"hold_s": 0.1, "recover_s": 0.2}}.get(case, {}))
             if case in (hot_spot, one_point):
                 kw["recover_s"] = 0.2
-            row = case(**kw)
+            row = case(model=model, **kw)
         else:
-            row = case() if case is not budget_hit else case(long_s=120.0)
+            row = case(model=model) if case is not budget_hit else case(long_s=120.0,
+                                                                        model=model)
         rows.append(row)
         print(row, flush=True)
     return stamp(out, "stress", [write_csv(out / "stress.csv", rows)], quick)

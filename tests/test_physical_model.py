@@ -175,3 +175,17 @@ def test_quiet_physical_gas_at_rest_stays_at_rest():
     v = np.linalg.norm(sim.fields.v[:sim.n], axis=1)
     assert sim.steps > 20 and v.max() < 0.05
     assert math.isfinite(sim.statistics()["max_temperature_k"])
+
+
+def test_the_sources_respect_the_particle_budget():
+    free = Simulation(load_scene("candle", PHYSICAL_3MM))
+    budget = free.n_solid + 40
+    sim = Simulation(load_scene("candle", {**PHYSICAL_3MM, "max_particles": budget}))
+    for _ in range(10):
+        sim.advance(0.05)
+        assert sim.n - sim.n_ghosts <= budget  # gas and solids: the budget
+    books = sim.books()
+    assert books["fuel_refused_kg"] > 0 and sim.statistics()["budget_hits"] > 0
+    assert abs(books["fuel_imbalance"]) < 1e-6 and abs(books["heat_imbalance"]) < 1e-6
+    # the debt a source may hold while it waits is one particle per emission site
+    assert sim.sources.owed.max() <= sim.mass * sim.sources.sites.max() + 1e-15

@@ -56,22 +56,30 @@ def emission_sites(local: np.ndarray, spacing: float, all_solids_world: np.ndarr
 
 
 @njit(cache=True)
-def emit_fuel_vapour(f, n, capacity, sources, mass, spacing, t_amb, dt):
+def emit_fuel_vapour(f, n, capacity, room, sources, mass, spacing, t_amb, dt):
     """Adds the particles of pure fuel vapour the sources owe after dt (physical model).
     Per source: owed += rate dt; while a particle mass is owed, a new gas particle (F = 1,
     Y = 0, the source's temperature and site velocity) at the site whose nearest gas particle
     is farthest, if that is at least MIN_CLEARANCE spacings; otherwise the debt waits for the
-    next step. Returns (new n, fuel emitted [kg], enthalpy emitted / (m c_p) [K] above
-    T_amb); stops at capacity (the caller grows the arrays; the debt is kept)."""
+    next step. At most `room` particles (what the particle budget has left): while the budget
+    binds the debt waits too, up to one particle per site (a source cannot hold more vapour
+    than it can release at once; the rest is refused and counted). Returns (new n, fuel
+    emitted [kg], enthalpy emitted / (m c_p) [K] above T_amb, fuel refused [kg]); stops at
+    capacity (the caller grows the arrays; the debt is kept)."""
     emitted = 0.0
     enthalpy = 0.0
+    refused = 0.0
     need2 = (MIN_CLEARANCE * spacing) ** 2
     n_sites = sources.site_x.shape[0]
     for k in range(sources.rate.shape[0]):
         if sources.rate[k] <= 0.0:
             continue
         sources.owed[k] += sources.rate[k] * dt
-        if sources.owed[k] < mass or n >= capacity:
+        most = mass * max(1, sources.sites[k])
+        if sources.owed[k] > most:  # the budget held it back: refuse what no site can take
+            refused += sources.owed[k] - most
+            sources.owed[k] = most
+        if sources.owed[k] < mass or n >= capacity or room <= 0:
             continue
         # the gas that can crowd this source's sites (within a spacing of its bounding sphere)
         reach2 = (sources.radius[k] + spacing) ** 2
@@ -86,7 +94,7 @@ def emit_fuel_vapour(f, n, capacity, sources, mass, spacing, t_amb, dt):
             if dx * dx + dy * dy + dz * dz <= reach2:
                 near[count] = j
                 count += 1
-        while sources.owed[k] >= mass and n < capacity:
+        while sources.owed[k] >= mass and n < capacity and room > 0:
             best = -1
             best_d2 = -1.0
             for s in range(n_sites):
@@ -117,7 +125,8 @@ def emit_fuel_vapour(f, n, capacity, sources, mass, spacing, t_amb, dt):
                 near[count] = n  # the new particle crowds the next one's sites too
                 count += 1
             n += 1
+            room -= 1
             sources.owed[k] -= mass
             emitted += mass
             enthalpy += sources.temperature[k] - t_amb
-    return n, emitted, enthalpy
+    return n, emitted, enthalpy, refused

@@ -21,7 +21,7 @@ and kg, accumulated over the whole run)."""
 
 # --- ledger (float64), accumulated since reset ---
 (L_HEAT_RELEASED, L_HEAT_FROM_SOLIDS, L_HEAT_DELETED, L_FUEL_INJECTED, L_FUEL_BURNT,
- L_FUEL_DELETED, L_FUEL_FROM_SOLIDS, L_HEAT_RADIATED, L_COUNT) = range(9)
+ L_FUEL_DELETED, L_FUEL_FROM_SOLIDS, L_HEAT_RADIATED, L_FUEL_REFUSED, L_COUNT) = range(10)
 
 STATUS_DONE, STATUS_NEED_CAPACITY, STATUS_MAX_STEPS = range(3)
 DT_LIMITS = ("acoustic", "force", "viscous", "heat", "fuel", "advective", "max_dt", "fixed",

@@ -244,6 +244,7 @@ class Simulation:
         ) if n_sites else np.zeros(0, np.int32)
         sources = Sources(rate=rate, of_slot=of_slot, owed=np.zeros(n_bodies), temperature=temperature,
                           centre=np.zeros((n_bodies, 3)), radius=np.zeros(n_bodies),
+                          sites=np.bincount(site_source, minlength=n_bodies).astype(np.int64),
                           site_x=np.zeros((n_sites, 3)), site_v=np.zeros((n_sites, 3)),
                           site_source=site_source)
         return sources
@@ -531,6 +532,7 @@ class Simulation:
             "fuel_deleted_kg": float(led[lay.L_FUEL_DELETED]),
             "fuel_stored_kg": stored_fuel,
             "fuel_owed_kg": float(self.sources.owed.sum()),  # emitted when there is room
+            "fuel_refused_kg": float(led[lay.L_FUEL_REFUSED]),  # the particle budget binding
             "fuel_imbalance": float((fuel_in - fuel_out) / max(abs(fuel_in), 1e-300)),
         }
 

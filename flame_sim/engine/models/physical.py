@@ -29,15 +29,16 @@ from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiaba
 from ..emission import emit_fuel_vapour
 from ..ghost_air import regenerate_ghosts
 from ..kernels import grad_poly6_factor, poly6
-from ..layout import (C_DT_LIMIT, C_GHOST_PENDING, C_N, C_PENDING, C_PROPOSALS, C_STEPS,
-                      K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY,
-                      K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL, K_KF, K_KH, K_LAPL_VISC,
-                      K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6, K_RADIATION, K_RESAMPLE,
-                      K_RHO0, K_SPACING, K_STIFFNESS, K_STOICH, K_TAMB, K_TAU, K_TCAP,
-                      K_TIGNITE, K_WX, K_WY, K_WZ, L_FUEL_BURNT, L_FUEL_INJECTED,
-                      L_HEAT_FROM_SOLIDS, L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX,
-                      M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX,
-                      STATUS_DONE, STATUS_MAX_STEPS, STATUS_NEED_CAPACITY, T_DT, T_NOW)
+from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N, C_PENDING,
+                      C_PROPOSALS, C_STEPS, K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS,
+                      K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL,
+                      K_KF, K_KH, K_LAPL_VISC, K_LAPLACIAN, K_LIMIT, K_MASS, K_MU, K_NMIN,
+                      K_POLY6, K_RADIATION, K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS,
+                      K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE, K_WX, K_WY, K_WZ,
+                      L_FUEL_BURNT, L_FUEL_INJECTED, L_FUEL_REFUSED, L_HEAT_FROM_SOLIDS,
+                      L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
+                      M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
+                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
 from ..neighbors import row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
@@ -322,9 +323,13 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
                                f.flame_nbr, f.nbr_count)
         (amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
          radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
-        n_now, emitted, emitted_heat = emit_fuel_vapour(f, n, capacity, sources, mass,
-                                                        c[K_SPACING], c[K_TAMB], dt)
+        room = int(c[K_LIMIT]) - (n - counters[C_GHOSTS])  # the budget counts gas and solids
+        n_now, emitted, emitted_heat, refused = emit_fuel_vapour(
+            f, n, capacity, room, sources, mass, c[K_SPACING], c[K_TAMB], dt)
+        if refused > 0.0:
+            counters[C_BUDGET_HITS] += 1
         counters[C_N] = n_now
+        ledger[L_FUEL_REFUSED] += refused
         cp = c[K_CP]
         ledger[L_HEAT_RELEASED] += mass * cp * released
         # the vapour's enthalpy is heat the source brings in, like the heat it conducts
