@@ -9,6 +9,7 @@ the two passes scan the sorted grid directly (no neighbour lists).
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .. import resampling
@@ -38,6 +39,43 @@ MIN_DISTANCE_FRACTION = 1e-6
 FASTMATH = True
 # error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
 # inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
+
+# Index ranges per thread in a chunked pass (each chunk is a contiguous run of the sorted order).
+CHUNKS_PER_THREAD = 1
+
+
+if PARALLEL:
+    # numba.get_num_threads() reads a ctypes pointer, which makes every caller uncacheable; this
+    # intrinsic (the one numba's own parfor lowering calls) links the same symbol by name.
+    from numba.np.ufunc.parallel import _iget_num_threads
+
+    @njit(cache=True)
+    def pass_chunks(n):
+        """How many index ranges a chunked pass is cut into: CHUNKS_PER_THREAD per thread now
+        set (numba.set_num_threads), one when that is one thread."""
+        return max(1, min(n, _iget_num_threads() * CHUNKS_PER_THREAD))
+else:
+    @njit(cache=True)
+    def pass_chunks(n):
+        """The serial build: one chunk, the whole range, no parallel region."""
+        return 1
+
+
+@njit(cache=True)
+def chunk_bounds(n, n_chunks, k):
+    """[first, last) of chunk k of n_chunks over n particles."""
+    return n * k // n_chunks, n * (k + 1) // n_chunks
+
+
+@njit(cache=True)
+def reduce_chunks(part, n_max):
+    """Per-chunk results (one row each) reduced over the chunks: columns below n_max are
+    maxima, the others sums (the ledgers), added in chunk order."""
+    out = part[0].copy()
+    for k in range(1, part.shape[0]):
+        for m in range(part.shape[1]):
+            out[m] = max(out[m], part[k, m]) if m < n_max else out[m] + part[k, m]
+    return out
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -117,11 +155,10 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
     return rho_max, math.sqrt(v2max)
 
 
-# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
-# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
-# compiles in parallel but runs at half the speed per particle (measured on the dam break).
+# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals):
     """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
     2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
     (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
@@ -156,7 +193,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
     released = 0.0
     heat_solids = 0.0
     fuel_solids = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         is_gas = kind == GAS
         burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
@@ -272,6 +309,24 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
         f.Y[i] = s.Y[i]
         f.solid[i] = kind
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+    """force_integrate_range over all n particles, in pass_chunks(n) chunks run in parallel;
+    the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
+    n_chunks = pass_chunks(n)
+    if n_chunks == 1:
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
+    part = np.empty((n_chunks, 7))
+    for k in prange(n_chunks):
+        first, last = chunk_bounds(n, n_chunks, k)
+        r = force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt,
+                                  normals)
+        for m in range(7):
+            part[k, m] = r[m]
+    t = reduce_chunks(part, 4)
+    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

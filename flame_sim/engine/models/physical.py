@@ -16,6 +16,7 @@ make the flame converge to physics (issue 8), each a small cited function:
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .. import resampling
@@ -39,7 +40,8 @@ from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equati
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
-from .paper import FASTMATH, MIN_DISTANCE_FRACTION, max_speed
+from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, chunk_bounds, max_speed,
+                    pass_chunks, reduce_chunks)
 
 # A particle takes at most this fraction of pure fuel per step; the rest of a source's fuel is
 # counted as shortfall (only possible before the gas around a source has formed).
@@ -140,11 +142,10 @@ def source_shares(f, n, sources):
             sources.total[k] += f.source_w[i]
 
 
-# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
-# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
-# compiles in parallel but runs at half the speed per particle (measured on the dam break).
+# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, sources):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
     normal of gas and solids, and the conservative exchange of heat (with gas and solids),
@@ -181,7 +182,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
     injected = 0.0
     burnt_total = 0.0
     short = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         is_gas = kind == GAS
         burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
@@ -315,6 +316,24 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
         f.solid[i] = kind
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, injected,
             burnt_total, short)
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
+    """force_integrate_range over all n particles, in pass_chunks(n) chunks run in parallel;
+    the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
+    n_chunks = pass_chunks(n)
+    if n_chunks == 1:
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, sources)
+    part = np.empty((n_chunks, 9))
+    for k in prange(n_chunks):
+        first, last = chunk_bounds(n, n_chunks, k)
+        r = force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt,
+                                  sources)
+        for m in range(9):
+            part[k, m] = r[m]
+    t = reduce_chunks(part, 4)
+    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

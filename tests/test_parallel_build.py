@@ -1,0 +1,87 @@
+"""The two-thread build (FLAME_SIM_THREADS=2) gives what the serial build gives: the chunked
+force pass writes every particle's results (numba drops some writes inside prange), and only the
+order of the per-chunk sums may differ, by rounding. The two-thread side runs in a child process
+with its own numba cache, so the builds do not fight over one."""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+STEPS = 30
+
+
+def cloud(seed=3, n=1500, h=0.01):
+    """A jittered block of gas with a slab of solid (a wall) and hot, fuelled particles, so that
+    every term of both models' passes runs."""
+    rng = np.random.default_rng(seed)
+    side = round(n ** (1 / 3))
+    g = np.stack(np.meshgrid(*[np.arange(side)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    x = (g + 0.3 * rng.standard_normal(g.shape)) * 0.5 * h
+    T = 300.0 + 900.0 * rng.random(len(x))
+    F = rng.random(len(x))
+    Y = rng.random(len(x))
+    v = 0.1 * rng.standard_normal(x.shape)
+    solid = np.where(g[:, 2] == 0, 0, -1).astype(np.int32)  # the bottom layer: a wall
+    return x, v, T, F, Y, solid, h
+
+
+def evaluate_all():
+    """Both models' passes on the fixed cloud, and a few steps of the candle in both models."""
+    from flame_sim.engine.config import load_scene
+    from flame_sim.engine.fixed_cloud import evaluate_passes
+    from flame_sim.engine.simulation import Simulation
+
+    x, v, T, F, Y, solid, h = cloud()
+    out = {}
+    for model in ("paper", "physical"):
+        r = evaluate_passes(x, v, T, F, 1e-6, h, mu=1e-4, k_h=1e-4, k_f=1e-6, clamp=False,
+                            solid=solid, model=model, Y=Y)
+        for key in ("order", "rho", "p", "acc", "normal", "dT", "dF", "dY"):
+            out[f"{model}_{key}"] = r[key]
+        sim = Simulation(load_scene("candle", {"model": model}))
+        sim.advance(1.0, max_steps=STEPS)
+        gx, gv, gT, gF, grho = sim.gas_particles()
+        out[f"{model}_sim_x"], out[f"{model}_sim_T"], out[f"{model}_sim_F"] = gx, gT, gF
+        out[f"{model}_sim_time"] = np.array([sim.time, sim.steps])
+        out[f"{model}_ledger"] = sim.ledger.copy()
+    return out
+
+
+def test_two_threads_equal_one_thread_to_rounding(tmp_path):
+    path = tmp_path / "two_threads.npz"
+    env = dict(os.environ, FLAME_SIM_THREADS="2", NUMBA_NUM_THREADS="2",
+               FLAME_SIM_PARALLEL_MIN="0", NUMBA_THREADING_LAYER="workqueue",
+               NUMBA_CACHE_DIR=str(CACHE / "flame_sim_test_parallel_t2"))
+    run = subprocess.run([sys.executable, __file__, str(path)], env=env, capture_output=True,
+                         text=True, timeout=900)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert "parallel=True threads=2" in run.stdout
+    two = np.load(path)
+    one = evaluate_all()
+    for key, want in one.items():
+        got = two[key]
+        assert got.shape == want.shape, key
+        assert np.all(np.isfinite(got)), key
+        if key.endswith(("_order", "_sim_time")):
+            assert np.array_equal(got, want), key
+        else:
+            scale = max(np.abs(want).max(), 1e-300)
+            assert np.abs(got - want).max() <= 1e-9 * scale, key
+    # the terms ran: a comparison of zeros would prove nothing
+    for model in ("paper", "physical"):
+        assert np.abs(one[f"{model}_acc"]).max() > 0
+        assert np.abs(one[f"{model}_dT"]).max() > 0
+        assert np.abs(one[f"{model}_normal"]).max() > 0
+    assert one["physical_ledger"].any()
+
+
+if __name__ == "__main__":
+    import numba
+
+    from flame_sim.engine.threads import PARALLEL
+
+    np.savez(sys.argv[1], **evaluate_all())
+    print(f"parallel={PARALLEL} threads={numba.get_num_threads()}")
