@@ -42,6 +42,8 @@ FASTMATH = True
 
 # Index ranges per thread in a chunked pass (each chunk is a contiguous run of the sorted order).
 CHUNKS_PER_THREAD = 1
+# A gas particle's pass over its neighbours costs about this many carried particles.
+HEAD_COST = 16
 
 
 if PARALLEL:
@@ -62,9 +64,24 @@ else:
 
 
 @njit(cache=True)
-def chunk_bounds(n, n_chunks, k):
-    """[first, last) of chunk k of n_chunks over n particles."""
-    return n * k // n_chunks, n * (k + 1) // n_chunks
+def balanced_bounds(solid, n, n_chunks):
+    """Chunk k is [bounds[k], bounds[k + 1]) of the sorted order, cut so that each chunk has
+    about the same cost: a gas particle visits its neighbours (HEAD_COST), the rest (solids,
+    ghost air) are mostly carried (1). Equal index ranges would not do: the cell sort is
+    z-major, so a dam break's fluid or a flame's gas sits in a few chunks."""
+    total = 0
+    for i in range(n):
+        total += HEAD_COST if solid[i] == GAS else 1
+    bounds = np.full(n_chunks + 1, n, np.int64)
+    bounds[0] = 0
+    k = 1
+    acc = 0
+    for i in range(n):
+        acc += HEAD_COST if solid[i] == GAS else 1
+        while k < n_chunks and acc * n_chunks >= total * k:
+            bounds[k] = i + 1
+            k += 1
+    return bounds
 
 
 @njit(cache=True)
@@ -78,9 +95,9 @@ def reduce_chunks(part, n_max):
     return out
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count):
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
+                  flame_nbr, nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
     at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
     except that burning ones count their neighbours for resampling (5.2.1). Counts flame
@@ -99,7 +116,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
     mask = layout[0]
     rho_max = 0.0
     v2max = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         v2 = s.v[i, 0] ** 2 + s.v[i, 1] ** 2 + s.v[i, 2] ** 2
         v2max = max(v2max, v2)
@@ -153,6 +170,25 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
             vol[i] = mass / rho0
             p[i] = 0.0
     return rho_max, math.sqrt(v2max)
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
+                 nbr_count):
+    """density_range over all n particles, in pass_chunks(n) balanced chunks run in parallel
+    (the particles [first, last) of each); the same returns, maxima over the chunks."""
+    n_chunks = pass_chunks(n)
+    if n_chunks == 1:
+        return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                             flame_nbr, nbr_count)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 2))
+    for k in prange(n_chunks):
+        part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
+                                               bucket_start, layout, c, counts, rho, vol, p,
+                                               flame_nbr, nbr_count)
+    t = reduce_chunks(part, 2)
+    return t[0], t[1]
 
 
 # The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
@@ -313,16 +349,16 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
-    """force_integrate_range over all n particles, in pass_chunks(n) chunks run in parallel;
-    the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
+    """force_integrate_range over all n particles, in pass_chunks(n) balanced chunks run in
+    parallel; the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
     n_chunks = pass_chunks(n)
     if n_chunks == 1:
         return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 7))
     for k in prange(n_chunks):
-        first, last = chunk_bounds(n, n_chunks, k)
-        r = force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt,
-                                  normals)
+        r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start, layout,
+                                  c, dt, normals)
         for m in range(7):
             part[k, m] = r[m]
     t = reduce_chunks(part, 4)

@@ -40,8 +40,8 @@ from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equati
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
-from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, chunk_bounds, max_speed,
-                    pass_chunks, reduce_chunks)
+from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds,
+                    max_speed, pass_chunks, reduce_chunks)
 
 # A particle takes at most this fraction of pure fuel per step; the rest of a source's fuel is
 # counted as shortfall (only possible before the gas around a source has formed).
@@ -50,9 +50,9 @@ MAX_INJECTED_FRACTION = 0.5
 KEEP_FUEL_ABOVE = 1e-3
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
-                 nbr_count, source_w, source_id):
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_range(s, first, last, cell, bucket_start, layout, c, source_of_slot, rho, vol, p,
+                  flame_nbr, nbr_count, source_w, source_id):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (unclamped by default: with ghost air there is no free surface to clump).
     Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
@@ -70,7 +70,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
     clamp = c[K_CLAMP] > 0.5
     mask = layout[0]
     rho_max = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         source_w[i] = 0.0
         source_id[i] = -1
@@ -128,6 +128,24 @@ def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, 
             vol[i] = mass / rho0
             p[i] = 0.0
     return rho_max
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
+                 nbr_count, source_w, source_id):
+    """density_range over all n particles, in pass_chunks(n) balanced chunks run in parallel
+    (the particles [first, last) of each); returns the max gas density over the chunks."""
+    n_chunks = pass_chunks(n)
+    if n_chunks == 1:
+        return density_range(s, 0, n, cell, bucket_start, layout, c, source_of_slot, rho, vol,
+                             p, flame_nbr, nbr_count, source_w, source_id)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 1))
+    for k in prange(n_chunks):
+        part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start, layout, c,
+                                   source_of_slot, rho, vol, p, flame_nbr, nbr_count, source_w,
+                                   source_id)
+    return reduce_chunks(part, 1)[0]
 
 
 @njit(cache=True)
@@ -320,16 +338,16 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
-    """force_integrate_range over all n particles, in pass_chunks(n) chunks run in parallel;
-    the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
+    """force_integrate_range over all n particles, in pass_chunks(n) balanced chunks run in
+    parallel; the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
     n_chunks = pass_chunks(n)
     if n_chunks == 1:
         return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, sources)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 9))
     for k in prange(n_chunks):
-        first, last = chunk_bounds(n, n_chunks, k)
-        r = force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt,
-                                  sources)
+        r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start, layout,
+                                  c, dt, sources)
         for m in range(9):
             part[k, m] = r[m]
     t = reduce_chunks(part, 4)
