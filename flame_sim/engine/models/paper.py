@@ -10,7 +10,9 @@ the two passes scan the sorted grid directly (no neighbour lists).
 import math
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from .. import resampling
 from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffusion_pair,
@@ -40,8 +42,12 @@ FASTMATH = True
 # error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
 # inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
 
-# Index ranges per thread in a chunked pass (each chunk is a contiguous run of the sorted order).
-CHUNKS_PER_THREAD = 1
+# A parallel pass is cut into index ranges of the sorted order (chunks) that the threads claim
+# one at a time: a thread that the machine's other load holds up then costs the pass the chunk
+# it is on, not its fixed half of the pass.
+CHUNKS_PER_THREAD = 8
+# A chunk has at least this many particles (below, claiming one costs more than it saves).
+MIN_CHUNK = 256
 # A gas particle's pass over its neighbours costs about this many carried particles.
 HEAD_COST = 16
 
@@ -52,15 +58,44 @@ if PARALLEL:
     from numba.np.ufunc.parallel import _iget_num_threads
 
     @njit(cache=True)
-    def pass_chunks(n):
-        """How many index ranges a chunked pass is cut into: CHUNKS_PER_THREAD per thread now
-        set (numba.set_num_threads), one when that is one thread."""
-        return max(1, min(n, _iget_num_threads() * CHUNKS_PER_THREAD))
+    def pass_threads():
+        """The threads a parallel region gets now (numba.set_num_threads)."""
+        return _iget_num_threads()
 else:
     @njit(cache=True)
-    def pass_chunks(n):
-        """The serial build: one chunk, the whole range, no parallel region."""
+    def pass_threads():
+        """The serial build: one thread, no parallel region."""
         return 1
+
+
+@njit(cache=True)
+def pass_chunks(n, threads):
+    """How many chunks a pass over n particles is cut into: one (the whole range, run in the
+    calling thread) on one thread or for a small n, else CHUNKS_PER_THREAD per thread."""
+    if threads <= 1:
+        return 1
+    return max(1, min(n // MIN_CHUNK, threads * CHUNKS_PER_THREAD))
+
+
+@intrinsic
+def claim_chunk(typingctx, counter):
+    """counter[0] += 1 as one atomic operation (LLVM atomicrmw add); returns the value before:
+    the chunk the calling thread takes next. Each value goes to exactly one thread."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", ary.data, ir.Constant(ir.IntType(64), 1), "monotonic")
+    return types.int64(counter), codegen
+
+
+@njit(cache=True)
+def chunk_counter():
+    """The shared counter of claimed chunks. Made by a call: an array allocated in the parallel
+    function itself is privatised per thread by numba's parfor pass (each thread then ran
+    every chunk)."""
+    return np.zeros(1, np.int64)
 
 
 @njit(cache=True)
@@ -175,18 +210,24 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
                  nbr_count):
-    """density_range over all n particles, in pass_chunks(n) balanced chunks run in parallel
-    (the particles [first, last) of each); the same returns, maxima over the chunks."""
-    n_chunks = pass_chunks(n)
+    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
+    that the threads claim in turn; the same returns, maxima over the chunks."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
                              flame_nbr, nbr_count)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 2))
-    for k in prange(n_chunks):
-        part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
-                                               bucket_start, layout, c, counts, rho, vol, p,
-                                               flame_nbr, nbr_count)
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
+                                                   bucket_start, layout, c, counts, rho, vol,
+                                                   p, flame_nbr, nbr_count)
     t = reduce_chunks(part, 2)
     return t[0], t[1]
 
@@ -349,18 +390,25 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
-    """force_integrate_range over all n particles, in pass_chunks(n) balanced chunks run in
-    parallel; the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
-    n_chunks = pass_chunks(n)
+    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
+    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
+    order (so the result does not depend on which thread ran which chunk). Same returns."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 7))
-    for k in prange(n_chunks):
-        r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start, layout,
-                                  c, dt, normals)
-        for m in range(7):
-            part[k, m] = r[m]
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
+                                      layout, c, dt, normals)
+            for m in range(7):
+                part[k, m] = r[m]
     t = reduce_chunks(part, 4)
     return (t[0], t[1], t[2], t[3], t[4], t[5], t[6])
 

@@ -40,8 +40,8 @@ from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equati
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
-from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds,
-                    max_speed, pass_chunks, reduce_chunks)
+from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_counter,
+                    claim_chunk, max_speed, pass_chunks, pass_threads, reduce_chunks)
 
 # A particle takes at most this fraction of pure fuel per step; the rest of a source's fuel is
 # counted as shortfall (only possible before the gas around a source has formed).
@@ -133,18 +133,24 @@ def density_range(s, first, last, cell, bucket_start, layout, c, source_of_slot,
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, source_of_slot, rho, vol, p, flame_nbr,
                  nbr_count, source_w, source_id):
-    """density_range over all n particles, in pass_chunks(n) balanced chunks run in parallel
-    (the particles [first, last) of each); returns the max gas density over the chunks."""
-    n_chunks = pass_chunks(n)
+    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
+    that the threads claim in turn; returns the max gas density over the chunks."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return density_range(s, 0, n, cell, bucket_start, layout, c, source_of_slot, rho, vol,
                              p, flame_nbr, nbr_count, source_w, source_id)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 1))
-    for k in prange(n_chunks):
-        part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start, layout, c,
-                                   source_of_slot, rho, vol, p, flame_nbr, nbr_count, source_w,
-                                   source_id)
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
+                                       layout, c, source_of_slot, rho, vol, p, flame_nbr,
+                                       nbr_count, source_w, source_id)
     return reduce_chunks(part, 1)[0]
 
 
@@ -338,18 +344,25 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, sources):
-    """force_integrate_range over all n particles, in pass_chunks(n) balanced chunks run in
-    parallel; the per-chunk maxima and ledgers reduced in chunk order. Same returns."""
-    n_chunks = pass_chunks(n)
+    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
+    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
+    order (so the result does not depend on which thread ran which chunk). Same returns."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, sources)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 9))
-    for k in prange(n_chunks):
-        r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start, layout,
-                                  c, dt, sources)
-        for m in range(9):
-            part[k, m] = r[m]
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
+                                      layout, c, dt, sources)
+            for m in range(9):
+                part[k, m] = r[m]
     t = reduce_chunks(part, 4)
     return (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7], t[8])
 
