@@ -174,7 +174,8 @@ def run(out: Path, quick: bool = False):
         for side, cmd in (("yardstick", yardstick.yardstick_cmd),
                           ("flame_sim", yardstick.engine_cmd)):
             rec = yardstick.run_child(cmd(2744, 1, 3, 2, 1), yardstick.child_env(side, 1))
-            rows.append({"n": 2744, "round": 0, "threads": 1, "side": side,
+            rows.append({"n": 2744, "round": 0, "layer": "workqueue", "threads": 1,
+                         "side": side,
                          "pst_per_s": rec["pst_per_s"], "loadavg": rec.get("loadavg", "")})
         candles = []
     else:
@@ -190,14 +191,15 @@ def run(out: Path, quick: bool = False):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     ratios = yardstick.ratios(rows)
-    for threads, mk in ((1, "o-"), (2, "s-")):
-        r = [x for x in ratios if x["threads"] == threads]
+    for layer, threads, mk in (("workqueue", 1, "o-"), ("workqueue", 2, "s-"),
+                               ("omp", 2, "^--")):
+        r = [x for x in ratios if x["threads"] == threads and x["layer"] == layer]
         if not r:
             continue
         ax.plot([x["n"] for x in r], [x["flame_sim_M"] for x in r], mk, color="C1",
-                label=f"flame_sim, {threads} thread(s)")
+                label=f"flame_sim, {threads} thread(s), {layer}")
         ax.plot([x["n"] for x in r], [x["yardstick_M"] for x in r], mk, color="C0",
-                label=f"numba yardstick, {threads} thread(s)")
+                label=f"numba yardstick, {threads} thread(s), {layer}")
     ax.set_xscale("log")
     ax.set_xlabel("fluid particles (dam break of ../shared/peers)")
     ax.set_ylabel("M particle-steps / s")

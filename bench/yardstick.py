@@ -38,13 +38,20 @@ def engine_cmd(n, threads, steps, repeats, warmup):
             "--steps", str(steps), "--repeats", str(repeats), "--warmup", str(warmup)]
 
 
-def child_env(side, threads):
+# Both sides run under each threading layer in turn: workqueue (what the project's scripts set,
+# fork-safe) and OpenMP waiting passively (what the engine's parallel build asks for when no
+# layer is set; engine/threads.py).
+LAYERS = ("workqueue", "omp")
+
+
+def child_env(side, threads, layer="workqueue"):
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(CACHE / f"flame_sim_bench_{side}_t{threads}")
     env["NUMBA_NUM_THREADS"] = str(max(threads, 1))
     env["FLAME_SIM_THREADS"] = str(threads)
     env["FLAME_SIM_PARALLEL_MIN"] = "0"
-    env["NUMBA_THREADING_LAYER"] = env.get("NUMBA_THREADING_LAYER", "workqueue")
+    env["NUMBA_THREADING_LAYER"] = layer
+    env["OMP_WAIT_POLICY"] = "passive"
     env["PEERS_DIR"] = str(CACHE / "yardstick")
     return env
 
@@ -162,14 +169,17 @@ def run_candles(quick: bool = False):
     warm, measure, rounds = (0.2, 0.2, 1) if quick else (0.5, 1.0, 2)
     for r in range(rounds):
         for model in ("paper", "physical"):
-            for threads in (1, 2):
+            for layer, threads in (("workqueue", 1), ("workqueue", 2), ("omp", 2)):
                 rec = run_child(candle_cmd(model, 0.00145, warm, measure),
-                                child_env("flame_sim", threads))
+                                child_env("flame_sim", threads, layer))
                 rec["round"] = r
+                rec["layer"] = layer
+                rec["loadavg"] = os.getloadavg()[0]
                 rows.append(rec)
-                print(f"candle {model} threads {threads}: RTF {rec['real_time_factor']:.2f}, "
-                      f"{rec['particles']:.0f} particles + {rec['ghosts']:.0f} ghosts, "
-                      f"dt {rec['mean_dt_s'] * 1e3:.3f} ms", flush=True)
+                print(f"candle {model} {layer} threads {threads}: RTF "
+                      f"{rec['real_time_factor']:.2f}, {rec['particles']:.0f} particles + "
+                      f"{rec['ghosts']:.0f} ghosts, dt {rec['mean_dt_s'] * 1e3:.3f} ms",
+                      flush=True)
     return rows
 
 
@@ -179,33 +189,42 @@ def run(out: Path, quick: bool = False):
     rows = []
     for n in sizes:
         for r in range(rounds):
-            for threads in (1, 2):
-                for side, cmd in (("yardstick", yardstick_cmd), ("flame_sim", engine_cmd)):
-                    rec = run_child(cmd(n, threads, steps if n < 50000 else steps // 2,
-                                        repeats, warmup), child_env(side, threads))
-                    rows.append({"n": n, "round": r, "threads": threads, "side": side,
-                                 "pst_per_s": rec["pst_per_s"],
-                                 "loadavg": rec.get("loadavg", os.getloadavg()[0]),
-                                 "foreign_cpu_frac": rec.get("foreign_cpu_frac", "")})
-                    print(f"n={n} round {r} threads {threads} {side}: "
-                          f"{rec['pst_per_s'] / 1e6:.2f} M pst/s", flush=True)
+            for layer in LAYERS:
+                for threads in (1, 2):
+                    for side, cmd in (("yardstick", yardstick_cmd), ("flame_sim", engine_cmd)):
+                        rec = run_child(cmd(n, threads, steps if n < 50000 else steps // 2,
+                                            repeats, warmup), child_env(side, threads, layer))
+                        rows.append({"n": n, "round": r, "layer": layer, "threads": threads,
+                                     "side": side, "pst_per_s": rec["pst_per_s"],
+                                     "loadavg": rec.get("loadavg", os.getloadavg()[0]),
+                                     "foreign_cpu_frac": rec.get("foreign_cpu_frac", "")})
+                        print(f"n={n} round {r} {layer} threads {threads} {side}: "
+                              f"{rec['pst_per_s'] / 1e6:.2f} M pst/s", flush=True)
     return rows
 
 
 def ratios(rows):
-    """Per size and thread count: median over rounds of engine / yardstick in that round."""
+    """Per size, layer and thread count: median over rounds of engine / yardstick in that
+    round, and of flame_sim's two threads / its one thread (same layer, same round)."""
     out = []
-    keys = sorted({(r["n"], r["threads"]) for r in rows})
-    for n, t in keys:
-        per_round = {}
+    keys = sorted({(r["n"], r.get("layer", "workqueue"), r["threads"]) for r in rows})
+    for n, layer, t in keys:
+        per_round, one = {}, {}
         for r in rows:
-            if r["n"] == n and r["threads"] == t:
-                per_round.setdefault(r["round"], {})[r["side"]] = r["pst_per_s"]
+            if r["n"] == n and r.get("layer", "workqueue") == layer:
+                if r["threads"] == t:
+                    per_round.setdefault(r["round"], {})[r["side"]] = r["pst_per_s"]
+                if r["threads"] == 1 and r["side"] == "flame_sim":
+                    one[r["round"]] = r["pst_per_s"]
         rs = [v["flame_sim"] / v["yardstick"] for v in per_round.values() if len(v) == 2]
         eng = statistics.median(v["flame_sim"] for v in per_round.values())
         yard = statistics.median(v["yardstick"] for v in per_round.values())
-        out.append({"n": n, "threads": t, "flame_sim_M": eng / 1e6, "yardstick_M": yard / 1e6,
-                    "ratio": statistics.median(rs)})
+        vs_one = [v["flame_sim"] / one[k] for k, v in per_round.items() if k in one]
+        out.append({"n": n, "layer": layer, "threads": t, "flame_sim_M": eng / 1e6,
+                    "yardstick_M": yard / 1e6, "ratio": statistics.median(rs),
+                    "flame_sim_vs_one_thread": statistics.median(vs_one) if vs_one else "",
+                    "loadavg": statistics.median(r["loadavg"] for r in rows
+                                                 if r["n"] == n and r["threads"] == t)})
     return out
 
 

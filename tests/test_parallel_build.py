@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
 STEPS = 30
@@ -50,15 +51,16 @@ def evaluate_all():
     return out
 
 
-def test_two_threads_equal_one_thread_to_rounding(tmp_path):
+@pytest.mark.parametrize("layer", ["workqueue", "omp"])
+def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
     path = tmp_path / "two_threads.npz"
     env = dict(os.environ, FLAME_SIM_THREADS="2", NUMBA_NUM_THREADS="2",
-               FLAME_SIM_PARALLEL_MIN="0", NUMBA_THREADING_LAYER="workqueue",
+               FLAME_SIM_PARALLEL_MIN="0", NUMBA_THREADING_LAYER=layer,
                NUMBA_CACHE_DIR=str(CACHE / "flame_sim_test_parallel_t2"))
     run = subprocess.run([sys.executable, __file__, str(path)], env=env, capture_output=True,
                          text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert "parallel=True threads=2" in run.stdout
+    assert f"parallel=True threads=2 layer={layer}" in run.stdout
     two = np.load(path)
     one = evaluate_all()
     for key, want in one.items():
@@ -84,4 +86,5 @@ if __name__ == "__main__":
     from flame_sim.engine.threads import PARALLEL
 
     np.savez(sys.argv[1], **evaluate_all())
-    print(f"parallel={PARALLEL} threads={numba.get_num_threads()}")
+    print(f"parallel={PARALLEL} threads={numba.get_num_threads()} "
+          f"layer={numba.threading_layer()}")

@@ -1,12 +1,18 @@
 """How many threads the compiled kernels use, fixed at import.
 
-One by default, and then the kernels are compiled without `parallel`: on these 2-core machines
-every parallel region hands its work to a pool thread and ends in a barrier, and with any other
-load (DDS, a recorder, another process) that thread is often descheduled. Measured here: a
-trivial region took 7 ms instead of 0.1 ms under load, two threads ran the candle 15x slower
-than one, and even one pool thread cost the ROS node about 1 ms of hand-offs per step.
-FLAME_SIM_THREADS=N (N > 1) compiles them parallel: 1.3-1.8x faster from 10k particles up on
-a quiet machine (docs/STUDIES.md, section 1a).
+One by default, and then the kernels are compiled without `parallel` and no thread pool starts.
+FLAME_SIM_THREADS=N (N > 1) compiles the density and force passes parallel: each is one parallel
+region a step whose particles are cut into chunks of equal cost that the threads claim in turn
+(engine/models/paper.py, `claim_chunk`), so a thread held up by other load costs the pass one
+chunk, not a fixed half. Below PARALLEL_MIN_PARTICLES particles (gas, solids and ghost air) a
+step runs on one thread: there the two hand-offs a step cost more than a second thread saves.
+
+The threading layer: NUMBA_THREADING_LAYER as set (the project's scripts set `workqueue`, which
+survives a fork); when it is not set, the parallel build asks for OpenMP first, waiting
+passively (OMP_WAIT_POLICY=passive unless set): its calling thread works too, and a thread
+that sleeps at once leaves the core to the other load. Measured in bench/results/peers*.csv
+(README "Figures", "Threads"). GNU OpenMP must not be used in a child forked after its threads
+started.
 """
 import os
 
@@ -17,6 +23,11 @@ ENGINE_THREADS = max(1, min(numba.config.NUMBA_NUM_THREADS,
 PARALLEL = ENGINE_THREADS > 1
 # With threads: below this many particles a step is too short to share; it runs on one.
 PARALLEL_MIN_PARTICLES = int(os.environ.get("FLAME_SIM_PARALLEL_MIN", "5000"))
+
+if PARALLEL:
+    os.environ.setdefault("OMP_WAIT_POLICY", "passive")  # read when libgomp loads, later
+    if not os.environ.get("NUMBA_THREADING_LAYER"):
+        numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
 
 
 def threads_for(n: int) -> int:
