@@ -33,16 +33,26 @@ def rss_mib() -> float:
     return float("nan")
 
 
+# The cube's centre, a quarter spacing off the origin. A cube with an odd number of particles a
+# side, centred on the origin, puts whole planes of particles exactly on the cell faces of the
+# neighbour grid (cell = h = 2 spacings) and pairs exactly at r = h: both passes then cost about
+# twice as much per particle (measured at 37^3 and 40^3 particles, centred and shifted by a
+# half spacing: 745 vs 391 ns per particle in the physical density pass), which was the "dip at
+# 50k" (37^3). The plain block at rest never leaves that lattice; moving gas leaves it at once.
+OFF_GRID = (0.00075, 0.00075, 0.00075)
+
+
 def throughput(sizes, budget_ps: float, repeats: int):
     """Particle-steps/s: best of `repeats` timings (the machine is noisy; best is the least
     disturbed), plain and full step side by side at each size."""
     rows = []
     for n in sizes:
         kinds = {
-            "plain": block_scene(n, **PLAIN),
+            "plain": block_scene(n, center=OFF_GRID, **PLAIN),
             # hot, fuelled block: every flame term runs on every particle (resampling off so
             # that the count stays n; its own cost is measured with the scenes below)
-            "flame": block_scene(n, temperature=1000.0, fuel=1.0, resampling_enabled=False),
+            "flame": block_scene(n, temperature=1000.0, fuel=1.0, resampling_enabled=False,
+                                 center=OFF_GRID),
         }
         for kind, scene in kinds.items():
             sim = simulation(scene)
