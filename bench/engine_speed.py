@@ -67,6 +67,46 @@ def throughput(sizes, budget_ps: float, repeats: int):
     return rows
 
 
+def grid_alignment(sides=(37, 40), repeats: int = 5):
+    """The cost per particle of each pass of the physical model on a plain cube at rest, centred
+    on the origin and shifted by half a spacing: an odd side centred (or an even side shifted)
+    puts planes of particles exactly on the cell faces of the neighbour grid."""
+    from flame_sim.engine.layout import K_H
+    from flame_sim.engine.models import physical
+    from flame_sim.engine.step import sort_and_gather
+
+    rows = []
+    for side in sides:
+        for shift in (0.0, 0.5):
+            d = 0.003
+            sim = simulation(block_scene(side ** 3, center=(shift * d,) * 3, **PLAIN))
+            timed_steps(sim, 2)
+            f, s, g, c, n = sim.fields, sim.sorted, sim.grid, sim.coeffs, sim.n
+            layout = sort_and_gather(f, s, g, n, c[K_H])
+
+            def density():
+                physical.density_range(s, 0, n, g.cell, g.bucket_start, layout, c,
+                                       sim.sources.of_slot, f.rho, f.vol, f.p, f.flame_nbr,
+                                       f.nbr_count, f.source_w, f.source_id)
+
+            def force():
+                physical.force_integrate_range(s, f, 0, n, g.cell, g.bucket_start, layout, c,
+                                               1e-6, sim.sources)
+            row = {"particles": n, "side": side, "shift_spacings": shift,
+                   "on_cell_faces": (side % 2 == 1) == (shift == 0.0)}
+            for name, fn in (("density", density), ("force", force)):
+                fn()
+                best = np.inf
+                for _ in range(repeats):
+                    t0 = time.perf_counter()
+                    fn()
+                    best = min(best, time.perf_counter() - t0)
+                row[f"{name}_ns_per_particle"] = 1e9 * best / n
+            rows.append(row)
+            print(row, flush=True)
+    return rows
+
+
 def memory(steps: int, sample: int):
     """RSS and Python-heap (tracemalloc) every `sample` steps of the candle (resampling on:
     the particle count moves, so any per-step allocation would show)."""
@@ -177,6 +217,8 @@ def run(out: Path, quick: bool = False):
     sizes = [300, 1000] if quick else [2500, 10000, 50000, 200000]
     tp = throughput(sizes, 2e4 if quick else 4e6, 1 if quick else 3)
     files = [write_csv(out / "engine_speed_throughput.csv", tp)]
+    files.append(write_csv(out / "engine_speed_alignment.csv",
+                           grid_alignment((9, 10) if quick else (37, 40), 1 if quick else 5)))
     mem = memory(40 if quick else 10000, 20 if quick else 500)
     files.append(write_csv(out / "engine_speed_memory.csv", mem))
     fs = first_step()
