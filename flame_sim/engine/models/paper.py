@@ -92,9 +92,9 @@ def claim_chunk(typingctx, counter):
 
 @njit(cache=True)
 def chunk_counter():
-    """The shared counter of claimed chunks. Made by a call: an array allocated in the parallel
-    function itself is privatised per thread by numba's parfor pass (each thread then ran
-    every chunk)."""
+    """The shared counter of claimed chunks, made by a call and never read after the parallel
+    loop: numba's parfor pass does not see claim_chunk's writes (a read of the counter after
+    the loop gave 0)."""
     return np.zeros(1, np.int64)
 
 
