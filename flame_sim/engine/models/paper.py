@@ -9,7 +9,10 @@ the two passes scan the sorted grid directly (no neighbour lists).
 """
 import math
 
-from numba import njit, prange
+import numpy as np
+from llvmlite import ir
+from numba import njit, prange, types
+from numba.extending import intrinsic
 
 from .. import resampling
 from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffusion_pair,
@@ -39,10 +42,97 @@ FASTMATH = True
 # error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
 # inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
 
+# A parallel pass is cut into index ranges of the sorted order (chunks) that the threads claim
+# one at a time: a thread that the machine's other load holds up then costs the pass the chunk
+# it is on, not its fixed half of the pass.
+CHUNKS_PER_THREAD = 8
+# A chunk has at least this many particles (below, claiming one costs more than it saves).
+MIN_CHUNK = 256
+# A gas particle's pass over its neighbours costs about this many carried particles.
+HEAD_COST = 16
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count):
+
+if PARALLEL:
+    # numba.get_num_threads() reads a ctypes pointer, which makes every caller uncacheable; this
+    # intrinsic (the one numba's own parfor lowering calls) links the same symbol by name.
+    from numba.np.ufunc.parallel import _iget_num_threads
+
+    @njit(cache=True)
+    def pass_threads():
+        """The threads a parallel region gets now (numba.set_num_threads)."""
+        return _iget_num_threads()
+else:
+    @njit(cache=True)
+    def pass_threads():
+        """The serial build: one thread, no parallel region."""
+        return 1
+
+
+@njit(cache=True)
+def pass_chunks(n, threads):
+    """How many chunks a pass over n particles is cut into: one (the whole range, run in the
+    calling thread) on one thread or for a small n, else CHUNKS_PER_THREAD per thread."""
+    if threads <= 1:
+        return 1
+    return max(1, min(n // MIN_CHUNK, threads * CHUNKS_PER_THREAD))
+
+
+@intrinsic
+def claim_chunk(typingctx, counter):
+    """counter[0] += 1 as one atomic operation (LLVM atomicrmw add); returns the value before:
+    the chunk the calling thread takes next. Each value goes to exactly one thread."""
+    if not (isinstance(counter, types.Array) and counter.dtype == types.int64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        return builder.atomic_rmw("add", ary.data, ir.Constant(ir.IntType(64), 1), "monotonic")
+    return types.int64(counter), codegen
+
+
+@njit(cache=True)
+def chunk_counter():
+    """The shared counter of claimed chunks, made by a call and never read after the parallel
+    loop: numba's parfor pass does not see claim_chunk's writes (a read of the counter after
+    the loop gave 0)."""
+    return np.zeros(1, np.int64)
+
+
+@njit(cache=True)
+def balanced_bounds(solid, n, n_chunks):
+    """Chunk k is [bounds[k], bounds[k + 1]) of the sorted order, cut so that each chunk has
+    about the same cost: a gas particle visits its neighbours (HEAD_COST), the rest (solids,
+    ghost air) are mostly carried (1). Equal index ranges would not do: the cell sort is
+    z-major, so a dam break's fluid or a flame's gas sits in a few chunks."""
+    total = 0
+    for i in range(n):
+        total += HEAD_COST if solid[i] == GAS else 1
+    bounds = np.full(n_chunks + 1, n, np.int64)
+    bounds[0] = 0
+    k = 1
+    acc = 0
+    for i in range(n):
+        acc += HEAD_COST if solid[i] == GAS else 1
+        while k < n_chunks and acc * n_chunks >= total * k:
+            bounds[k] = i + 1
+            k += 1
+    return bounds
+
+
+@njit(cache=True)
+def reduce_chunks(part, n_max):
+    """Per-chunk results (one row each) reduced over the chunks: columns below n_max are
+    maxima, the others sums (the ledgers), added in chunk order."""
+    out = part[0].copy()
+    for k in range(1, part.shape[0]):
+        for m in range(part.shape[1]):
+            out[m] = max(out[m], part[k, m]) if m < n_max else out[m] + part[k, m]
+    return out
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
+                  flame_nbr, nbr_count):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
     at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
     except that burning ones count their neighbours for resampling (5.2.1). Counts flame
@@ -61,7 +151,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
     mask = layout[0]
     rho_max = 0.0
     v2max = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         v2 = s.v[i, 0] ** 2 + s.v[i, 1] ** 2 + s.v[i, 2] ** 2
         v2max = max(v2max, v2)
@@ -117,11 +207,35 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
     return rho_max, math.sqrt(v2max)
 
 
-# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
-# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
-# compiles in parallel but runs at half the speed per particle (measured on the dam break).
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
+                 nbr_count):
+    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
+    that the threads claim in turn; the same returns, maxima over the chunks."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
+    if n_chunks == 1:
+        return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                             flame_nbr, nbr_count)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 2))
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
+                                                   bucket_start, layout, c, counts, rho, vol,
+                                                   p, flame_nbr, nbr_count)
+    t = reduce_chunks(part, 2)
+    return t[0], t[1]
+
+
+# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals):
     """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
     2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
     (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
@@ -156,7 +270,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
     released = 0.0
     heat_solids = 0.0
     fuel_solids = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         is_gas = kind == GAS
         burning = normals and not is_gas and is_flame(s.T[i], s.F[i], t_ign, f_min)
@@ -272,6 +386,31 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
         f.Y[i] = s.Y[i]
         f.solid[i] = kind
     return (math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, fuel_solids)
+
+
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
+    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
+    order (so the result does not depend on which thread ran which chunk). Same returns."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
+    if n_chunks == 1:
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 7))
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
+                                      layout, c, dt, normals)
+            for m in range(7):
+                part[k, m] = r[m]
+    t = reduce_chunks(part, 4)
+    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6])
 
 
 @njit(cache=True, nogil=True, error_model="numpy")

@@ -20,6 +20,7 @@ make the flame converge to physics (issue 8), each a small cited function:
 """
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from .. import resampling
@@ -45,14 +46,16 @@ from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equati
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
                     sort_and_gather)
 from ..threads import PARALLEL
-from .paper import FASTMATH, MIN_DISTANCE_FRACTION, max_speed
+from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_counter,
+                    claim_chunk, max_speed, pass_chunks, pass_threads, reduce_chunks)
 
 # Resampling spares gas holding more fuel than this (it still burns where it meets air).
 KEEP_FUEL_ABOVE = 1e-3
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nbr_count):
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_range(s, first, last, cell, bucket_start, layout, c, rho, vol, p, flame_nbr,
+                  nbr_count):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (unclamped by default: with ghost air there is no free surface to clump).
     Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
@@ -69,7 +72,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nb
     clamp = c[K_CLAMP] > 0.5
     mask = layout[0]
     rho_max = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
             rho[i] = rho0
@@ -120,11 +123,32 @@ def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nb
     return rho_max
 
 
-# Serial in every build: numba 0.68's parfor analysis recurses without end on this loop
-# (RecursionError in parfor.cyclic_lookup), and the body split into a function of its own
-# compiles in parallel but runs at half the speed per particle (measured on the dam break).
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nbr_count):
+    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
+    that the threads claim in turn; returns the max gas density over the chunks."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
+    if n_chunks == 1:
+        return density_range(s, 0, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr,
+                             nbr_count)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 1))
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
+                                       layout, c, rho, vol, p, flame_nbr, nbr_count)
+    return reduce_chunks(part, 1)[0]
+
+
+# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
     normal of gas and solids, and the conservative exchange of heat (with gas and solids),
@@ -160,7 +184,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
     heat_solids = 0.0
     burnt_total = 0.0
     radiated = 0.0
-    for i in prange(n):
+    for i in range(first, last):
         kind = s.solid[i]
         is_gas = kind == GAS
         burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
@@ -293,12 +317,37 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
     return math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, burnt_total, radiated
 
 
+@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
+    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
+    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
+    order (so the result does not depend on which thread ran which chunk). Same returns."""
+    threads = pass_threads()
+    n_chunks = pass_chunks(n, threads)
+    if n_chunks == 1:
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt)
+    bounds = balanced_bounds(s.solid, n, n_chunks)
+    part = np.empty((n_chunks, 8))
+    claimed = chunk_counter()
+    for _ in prange(threads):
+        while True:
+            k = claim_chunk(claimed)
+            if k >= n_chunks:
+                break
+            r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
+                                      layout, c, dt)
+            for m in range(8):
+                part[k, m] = r[m]
+    t = reduce_chunks(part, 4)
+    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7])
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger, t_end,
                   max_steps):
     """Steps until the clock reaches t_end exactly, in the order of pseudo-code 1 (as the
     paper model's step), plus: the ghost air is regenerated with each resampling, and the
-    sources' fuel is shared among the gas next to them (particles.Sources). Returns a STATUS_*
+    sources emit their fuel vapour after the force pass (emission.py). Returns a STATUS_*
     code; releases the GIL."""
     capacity = f.x.shape[0]
     mass = c[K_MASS]
