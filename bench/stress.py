@@ -126,7 +126,7 @@ def budget_hit(settle_s=0.5, long_s=30.0, spare=60, model="paper"):
     while done < long_s - 1e-9:
         sim.advance(min(0.5, long_s - done))
         done += 0.5
-        most = max(most, sim.n)
+        most = max(most, sim.n - sim.n_ghosts)  # the budget counts gas and solids
     during = health(sim)
     sim.set_parameters(max_particles=20000)
     sim.advance(1.5)
