@@ -50,21 +50,9 @@ SiteTable = namedtuple("SiteTable", ["keys", "stamp", "state", "generation", "vs
 
 # Burning sources of the physical model (emission.py): per body its fuel rate [kg/s], the fuel
 # it owes (kg, waiting for room), its temperature, bounding sphere (centre, radius) and number
-# of emission sites; per
-# solid slot its body index, or -1 if not a source; per emission site its world position,
-# velocity and body.
-Sources = namedtuple("Sources", ["rate", "of_slot", "owed", "temperature", "centre", "radius",
-                                 "sites", "site_x", "site_v", "site_source"])
-
-
-def no_sources(n_slots: int = 1) -> Sources:
-    """An empty set of sources (no body releases fuel)."""
-    return Sources(rate=np.zeros(1), of_slot=np.full(max(1, n_slots), -1, np.int32),
-                   owed=np.zeros(1),
-                   temperature=np.zeros(1), centre=np.zeros((1, 3)), radius=np.zeros(1),
-                   sites=np.zeros(1, np.int64),
-                   site_x=np.zeros((0, 3)), site_v=np.zeros((0, 3)),
-                   site_source=np.zeros(0, np.int32))
+# of emission sites; per emission site its world position, velocity and body.
+Sources = namedtuple("Sources", ["rate", "owed", "temperature", "centre", "radius", "sites",
+                                 "site_x", "site_v", "site_source"])
 
 
 def _array(name, capacity, dtype):

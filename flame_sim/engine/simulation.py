@@ -221,19 +221,16 @@ class Simulation:
 
     def _sources(self) -> Sources:
         """The physical model's burning sources (emission.py): per body its fuel rate
-        (heat_release_w / heat of combustion, kg/s), temperature and emission sites; per solid
-        slot its body (or -1)."""
+        (heat_release_w / heat of combustion, kg/s), temperature and emission sites."""
         p = self.params
         n_bodies = max(1, len(self.bodies))
         rate = np.zeros(n_bodies)
-        of_slot = np.full(max(1, self.n_solid), -1, dtype=np.int32)
         temperature = np.zeros(n_bodies)
         self._site_local = {}
         solids_world = self.fields.x[:self.n_solid]
         for b in self.bodies.values():
             if b.spec.heat_release_w > 0.0 and p.model == "physical":
                 rate[b.index] = b.spec.heat_release_w / p.heat_of_combustion_j_kg
-                of_slot[b.slots] = b.index
                 temperature[b.index] = b.spec.temperature_k
                 self._site_local[b.index] = emission_sites(
                     b.local, p.particle_spacing_m, solids_world,
@@ -242,7 +239,7 @@ class Simulation:
         site_source = np.concatenate(
             [np.full(len(v), k, np.int32) for k, v in self._site_local.items()]
         ) if n_sites else np.zeros(0, np.int32)
-        sources = Sources(rate=rate, of_slot=of_slot, owed=np.zeros(n_bodies), temperature=temperature,
+        sources = Sources(rate=rate, owed=np.zeros(n_bodies), temperature=temperature,
                           centre=np.zeros((n_bodies, 3)), radius=np.zeros(n_bodies),
                           sites=np.bincount(site_source, minlength=n_bodies).astype(np.int64),
                           site_x=np.zeros((n_sites, 3)), site_v=np.zeros((n_sites, 3)),
