@@ -2,6 +2,7 @@
 force pass writes every particle's results (numba drops some writes inside prange), and only the
 order of the per-chunk sums may differ, by rounding. The two-thread side runs in a child process
 with its own numba cache, so the builds do not fight over one."""
+import hashlib
 import os
 import subprocess
 import sys
@@ -11,6 +12,9 @@ import numpy as np
 import pytest
 
 CACHE = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
+# one parallel cache per checkout: two clones testing at once wrote one cache and a child died
+# loading the other's entry (LLVM ERROR: Symbol not found: get_num_threads)
+CHECKOUT = hashlib.sha1(str(Path(__file__).resolve().parents[1]).encode()).hexdigest()[:10]
 STEPS = 30
 
 
@@ -56,7 +60,7 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
     path = tmp_path / "two_threads.npz"
     env = dict(os.environ, FLAME_SIM_THREADS="2", NUMBA_NUM_THREADS="2",
                FLAME_SIM_PARALLEL_MIN="0", NUMBA_THREADING_LAYER=layer,
-               NUMBA_CACHE_DIR=str(CACHE / "flame_sim_test_parallel_t2"))
+               NUMBA_CACHE_DIR=str(CACHE / f"flame_sim_test_parallel_t2_{CHECKOUT}"))
     run = subprocess.run([sys.executable, __file__, str(path)], env=env, capture_output=True,
                          text=True, timeout=900)
     assert run.returncode == 0, run.stderr[-2000:]
