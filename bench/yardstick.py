@@ -44,12 +44,15 @@ def engine_cmd(n, threads, steps, repeats, warmup):
 LAYERS = ("workqueue", "omp")
 
 
-def child_env(side, threads, layer="workqueue"):
+def child_env(side, threads, layer="workqueue", rule="fixed"):
+    """The raw kernels run with rule `fixed` (every step on `threads`); the product's rule is
+    `measure` (engine/threads.py, ThreadChooser)."""
     env = dict(os.environ)
     env["NUMBA_CACHE_DIR"] = str(CACHE / f"flame_sim_bench_{side}_t{threads}")
     env["NUMBA_NUM_THREADS"] = str(max(threads, 1))
     env["FLAME_SIM_THREADS"] = str(threads)
     env["FLAME_SIM_PARALLEL_MIN"] = "0"
+    env["FLAME_SIM_THREAD_RULE"] = rule
     env["NUMBA_THREADING_LAYER"] = layer
     env["OMP_WAIT_POLICY"] = "passive"
     env["PEERS_DIR"] = str(CACHE / "yardstick")
@@ -154,7 +157,8 @@ def candle_child(model, spacing, warmup_s, measure_s):
              "particles": float(np.mean(counts)), "ghosts": float(np.mean(ghosts)),
              "steps": steps, "mean_dt_s": measure_s / steps,
              "pst_per_s": float(np.mean(counts) + np.mean(ghosts)) * steps / wall,
-             "flame_height_m": st["flame_height_m"], "finite": bool(st["finite"])})
+             "flame_height_m": st["flame_height_m"], "finite": bool(st["finite"]),
+             "chooser": json.dumps(sim.thread_chooser.summary())})
 
 
 def candle_cmd(model, spacing, warmup_s, measure_s):
@@ -162,24 +166,45 @@ def candle_cmd(model, spacing, warmup_s, measure_s):
             str(warmup_s), str(measure_s)]
 
 
+class BusyCore:
+    """Another process spinning on one core for the duration (a robot's graph is never idle)."""
+
+    def __enter__(self):
+        self.proc = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+        time.sleep(0.5)
+        return self
+
+    def __exit__(self, *exc):
+        self.proc.kill()
+        self.proc.wait()
+
+
+# (layer, threads, rule): one thread; two on every step; two where the chooser finds they pay
+CANDLE_MODES = (("workqueue", 1, "fixed"), ("workqueue", 2, "fixed"), ("workqueue", 2, "measure"))
+
+
 def run_candles(quick: bool = False):
     """The candle at 1.45 mm (about 2,800 particles in the paper model), both models, one
-    thread and two, interleaved."""
+    thread, two threads, and the chooser's rule, on an otherwise idle machine and with another
+    process busy on one core; interleaved."""
+    import contextlib
     rows = []
     warm, measure, rounds = (0.2, 0.2, 1) if quick else (0.5, 1.0, 2)
     for r in range(rounds):
-        for model in ("paper", "physical"):
-            for layer, threads in (("workqueue", 1), ("workqueue", 2), ("omp", 2)):
-                rec = run_child(candle_cmd(model, 0.00145, warm, measure),
-                                child_env("flame_sim", threads, layer))
-                rec["round"] = r
-                rec["layer"] = layer
-                rec["loadavg"] = os.getloadavg()[0]
-                rows.append(rec)
-                print(f"candle {model} {layer} threads {threads}: RTF "
-                      f"{rec['real_time_factor']:.2f}, {rec['particles']:.0f} particles + "
-                      f"{rec['ghosts']:.0f} ghosts, dt {rec['mean_dt_s'] * 1e3:.3f} ms",
-                      flush=True)
+        for load in ("idle", "one core busy"):
+            with BusyCore() if load != "idle" else contextlib.nullcontext():
+                for model in ("paper", "physical"):
+                    for layer, threads, rule in CANDLE_MODES:
+                        rec = run_child(candle_cmd(model, 0.00145, warm, measure),
+                                        child_env("flame_sim", threads, layer, rule))
+                        rec.update({"round": r, "layer": layer, "rule": rule, "load": load,
+                                    "loadavg": os.getloadavg()[0]})
+                        rows.append(rec)
+                        print(f"candle {model} {load} {layer} threads {threads} {rule}: RTF "
+                              f"{rec['real_time_factor']:.3f}, {rec['particles']:.0f} "
+                              f"particles + {rec['ghosts']:.0f} ghosts, dt "
+                              f"{rec['mean_dt_s'] * 1e3:.3f} ms, chooser "
+                              f"{rec['chooser']}", flush=True)
     return rows
 
 

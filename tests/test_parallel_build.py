@@ -3,6 +3,7 @@ force pass writes every particle's results (numba drops some writes inside prang
 order of the per-chunk sums may differ, by rounding. The two-thread side runs in a child process
 with its own numba cache, so the builds do not fight over one."""
 import hashlib
+import json
 import os
 import subprocess
 import sys
@@ -82,13 +83,29 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
         assert np.abs(one[f"{model}_dT"]).max() > 0
         assert np.abs(one[f"{model}_normal"]).max() > 0
     assert one["physical_ledger"].any()
+    # on the real engine (candle, 1 s) the chooser measured both counts and went back and forth;
+    # the steps above ran in its 8-step slices, so slicing left the result unchanged too
+    chooser = json.loads(next(ln for ln in run.stdout.splitlines() if ln.startswith("{")))
+    costs = chooser["ns_per_particle_step"]
+    assert costs["1"] > 0 and costs["2"] > 0, chooser
+    assert chooser["switches"] >= 2, chooser
+    assert chooser["best"] in (1, 2), chooser  # which one is load's call (tests of the rule:
+    # tests/test_thread_chooser.py)
 
 
 if __name__ == "__main__":
     import numba
 
-    from flame_sim.engine.threads import PARALLEL
+    from flame_sim.engine.threads import ENGINE_THREADS, PARALLEL
 
     np.savez(sys.argv[1], **evaluate_all())
-    print(f"parallel={PARALLEL} threads={numba.get_num_threads()} "
+    from flame_sim.engine.config import load_scene
+    from flame_sim.engine.simulation import Simulation
+    from flame_sim.engine.threads import ThreadChooser
+
+    sim = Simulation(load_scene("candle"))
+    sim.thread_chooser = ThreadChooser(floor=0, explore_s=0.02, exploit_s=0.05)
+    sim.advance(1.0)
+    print(json.dumps({**sim.thread_chooser.summary(), "best": sim.thread_chooser.best}))
+    print(f"parallel={PARALLEL} threads={ENGINE_THREADS} "
           f"layer={numba.threading_layer()}")

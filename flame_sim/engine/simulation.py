@@ -24,7 +24,7 @@ from .models import paper, physical
 from .particles import (GAS, GHOST, Sources, allocate_fields, allocate_grid, allocate_pending,
                         allocate_sites, allocate_sorted, grow_fields)
 from .solids import angular_velocity, posed_points, rigid_velocities, shape_points
-from .threads import PARALLEL, threads_for
+from .threads import PARALLEL, ThreadChooser
 
 MODELS = {"paper": paper.advance_steps, "physical": physical.advance_steps}
 # Array capacity may exceed the particle budget by this factor: ghost air is not budgeted.
@@ -206,6 +206,7 @@ class Simulation:
         self.wind_external = False
         self.coeffs = self._coefficients(p)
         self.loop_wall_s = 0.0
+        self.thread_chooser = ThreadChooser()
         gas_now = f.solid[:n0] == GAS
         self._initial_heat = self.mass * p.gas_heat_capacity_j_kg_k * float(
             (f.T[:n0][gas_now] - p.ambient_temperature_k).sum())
@@ -396,11 +397,7 @@ class Simulation:
                 t_chunk = min(t_end, self.time + self.CONTROL_INTERVAL_S)
                 self._apply_controls(self.time, t_chunk)
             before = self.steps
-            if PARALLEL:
-                numba.set_num_threads(threads_for(self.n))
-            status = self._advance_steps(self.fields, self.sorted, self.grid, self.pending,
-                                         self.sites, self.sources, self.coeffs, self.counters,
-                                         self.monitor, self.ledger, t_chunk, budget)
+            status = self._advance_sliced(t_chunk, budget)
             budget -= self.steps - before
             if status == lay.STATUS_NEED_CAPACITY:
                 self._grow()
@@ -409,6 +406,28 @@ class Simulation:
         self.loop_wall_s += _time.perf_counter() - start
         self._stop_stale_drives()
         return self.steps - steps0
+
+    def _advance_sliced(self, t_chunk: float, budget: int) -> int:
+        """The compiled loop towards t_chunk, in slices of steps while the thread chooser
+        measures (engine/threads.py); one call otherwise. Returns the last STATUS_*."""
+        while True:
+            n = self.n
+            threads = self.thread_chooser.choose(n)
+            if PARALLEL:
+                numba.set_num_threads(threads)
+            slice_steps = self.thread_chooser.slice_steps(n)
+            before = self.steps
+            start = _time.perf_counter()
+            status = self._advance_steps(self.fields, self.sorted, self.grid, self.pending,
+                                         self.sites, self.sources, self.coeffs, self.counters,
+                                         self.monitor, self.ledger, t_chunk,
+                                         budget if slice_steps is None else min(budget,
+                                                                                slice_steps))
+            taken = self.steps - before
+            self.thread_chooser.record(n, threads, taken, _time.perf_counter() - start)
+            budget -= taken
+            if status != lay.STATUS_MAX_STEPS or budget <= 0:
+                return status
 
     def step(self) -> int:
         """Exactly one step of the adaptive (or fixed) dt."""
@@ -568,6 +587,7 @@ class Simulation:
             "heat_release_w": self.heat_release_w(flame),
             "dt_s": self.last_dt,
             "dt_limit": lay.DT_LIMITS[int(self.counters[lay.C_DT_LIMIT])],
+            "threads": self.thread_chooser.choose(n),  # the count the next steps get
             "budget_hits": int(self.counters[lay.C_BUDGET_HITS]),
             "particles_added": int(self.counters[lay.C_ADDED]),
             "particles_deleted": int(self.counters[lay.C_DELETED]),
