@@ -45,8 +45,8 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
                            f.flame_nbr, f.nbr_count)
         paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
     else:
-        physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, f.rho, f.vol, f.p,
-                              f.flame_nbr, f.nbr_count)
+        physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol,
+                              f.p, f.flame_nbr, f.nbr_count)
         physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
     return dict(order=g.order[:n].copy(), x=x0, v=v0, T=T0, F=F0, Y=Y0, rho=f.rho[:n].copy(),
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),

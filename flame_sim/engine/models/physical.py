@@ -54,13 +54,14 @@ KEEP_FUEL_ABOVE = 1e-3
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_range(s, first, last, cell, bucket_start, layout, c, rho, vol, p, flame_nbr,
-                  nbr_count):
+def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
+                  flame_nbr, nbr_count):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (unclamped by default: with ghost air there is no free surface to clump).
     Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
     solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
-    gas/solid neighbours. Returns max gas density. The
+    gas/solid neighbours only with `counts` (the steps whose resampling reads them). Returns
+    max gas density. The
     outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
     h = c[K_H]
     h2 = h * h
@@ -74,7 +75,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, rho, vol, p, fl
     rho_max = 0.0
     for i in range(first, last):
         kind = s.solid[i]
-        if kind != GAS and not (kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)):
+        if kind != GAS and not (counts and kind >= 0 and is_flame(s.T[i], s.F[i], t_ign,
+                                                                   f_min)):
             rho[i] = rho0
             vol[i] = mass / rho0
             p[i] = 0.0
@@ -100,16 +102,18 @@ def density_range(s, first, last, cell, bucket_start, layout, c, rho, vol, p, fl
                     rr = r0 * r0 + r1 * r1 + r2 * r2
                     if rr >= h2:
                         continue
-                    w = poly6(rr, h2, c_poly6)
-                    acc += w
+                    acc += poly6(rr, h2, c_poly6)
+                    if not counts:
+                        continue
                     kj = s.solid[j]
                     if kj == GHOST:
                         continue
                     count += 1
                     if is_flame(s.T[j], s.F[j], t_ign, f_min):
                         flames += 1
-        flame_nbr[i] = flames
-        nbr_count[i] = count
+        if counts:
+            flame_nbr[i] = flames
+            nbr_count[i] = count
         if kind == GAS:
             r = acc * mass
             rho[i] = r
@@ -124,14 +128,15 @@ def density_range(s, first, last, cell, bucket_start, layout, c, rho, vol, p, fl
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nbr_count):
+def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
+                 nbr_count):
     """density_range over all n particles: on several threads, in pass_chunks balanced chunks
     that the threads claim in turn; returns the max gas density over the chunks."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return density_range(s, 0, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr,
-                             nbr_count)
+        return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                             flame_nbr, nbr_count)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 1))
     claimed = chunk_counter()
@@ -141,20 +146,21 @@ def density_pass(s, n, cell, bucket_start, layout, c, rho, vol, p, flame_nbr, nb
             if k >= n_chunks:
                 break
             part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
-                                       layout, c, rho, vol, p, flame_nbr, nbr_count)
+                                       layout, c, counts, rho, vol, p, flame_nbr, nbr_count)
     return reduce_chunks(part, 1)[0]
 
 
 # The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
 # loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
     normal of gas and solids, and the conservative exchange of heat (with gas and solids),
     fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
     the reaction in closed form and the products' radiative loss. Ghost air and solids move
-    with their velocity. Returns (max |a|, the operators' largest diagonals (visc, heat,
+    with their velocity. The colour normals (and burning solids' visits) only with `normals`:
+    resampling reads them, every few steps. Returns (max |a|, the operators' largest diagonals (visc, heat,
     fuel), released heat / (m c_p), heat from solids / m, fuel burnt / m, radiated heat /
     (m c_p))."""
     h = c[K_H]
@@ -187,7 +193,7 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
     for i in range(first, last):
         kind = s.solid[i]
         is_gas = kind == GAS
-        burning = kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
+        burning = normals and kind >= 0 and is_flame(s.T[i], s.F[i], t_ign, f_min)
         if not is_gas and not burning:  # cold solids and ghost air: carried by their velocity
             carry(s, f, i, dt, True)
             continue
@@ -230,7 +236,7 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
                     kj = s.solid[j]
                     r = math.sqrt(rr)
                     vol_j = f.vol[j]
-                    if kj != GHOST:  # the normal points into the gas and solids, not the air
+                    if normals and kj != GHOST:  # it points into gas and solids, not air
                         g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
                         n0 += g * r0
                         n1 += g * r1
@@ -265,9 +271,10 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
                     dF += kf_ij * w * (s.F[j] - F_i)
                     dY += k_h * w * (s.Y[j] - Y_i)
                     sum_fuel += kf_ij * w
-        f.normal[i, 0] = n0
-        f.normal[i, 1] = n1
-        f.normal[i, 2] = n2
+        if normals:
+            f.normal[i, 0] = n0
+            f.normal[i, 1] = n1
+            f.normal[i, 2] = n2
         if not is_gas:  # a burning solid: only its normal
             carry(s, f, i, dt, False)
             continue
@@ -318,14 +325,14 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt):
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
     """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
     chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
     order (so the result does not depend on which thread ran which chunk). Same returns."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt)
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 8))
     claimed = chunk_counter()
@@ -335,7 +342,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt):
             if k >= n_chunks:
                 break
             r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
-                                      layout, c, dt)
+                                      layout, c, dt, normals)
             for m in range(8):
                 part[k, m] = r[m]
     t = reduce_chunks(part, 4)
@@ -367,11 +374,13 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         counters[C_GHOST_PENDING] = 0
         n = counters[C_N]
         dt, code = choose_dt(c, monitor, remaining)
+        resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, f.rho, f.vol, f.p,
-                               f.flame_nbr, f.nbr_count)
+        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho, f.vol,
+                               f.p, f.flame_nbr, f.nbr_count)
         (amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
-         radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+         radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
+                                          resample)
         room = int(c[K_LIMIT]) - (n - counters[C_GHOSTS])  # the budget counts gas and solids
         n_now, emitted, emitted_heat, refused = emit_fuel_vapour(
             f, n, capacity, room, sources, mass, c[K_SPACING], c[K_TAMB], dt)
@@ -400,7 +409,7 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         counters[C_STEPS] += 1
         if n_now >= capacity:
             return STATUS_NEED_CAPACITY  # the step is whole: grow, then go on
-        if c[K_RESAMPLE] > 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+        if resample:
             resampling.mark_deletions(f, n, KEEP_FUEL_ABOVE, c[K_TIGNITE])
             counters[C_PROPOSALS] = resampling.propose_additions(
                 f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
