@@ -196,7 +196,8 @@ def service_rtt(sub, count):
     return rtts
 
 
-def bench_node(duration, domain, rate_hz=30.0):
+def bench_node(duration, domain, rate_hz=30.0, extra=()):
+    """The node on the candle, publishing at rate_hz (extra: more `-p name:=value`)."""
     from diagnostic_msgs.msg import DiagnosticArray
     log = tempfile.mktemp(suffix=".lat")
     env = env_for(domain)
@@ -208,7 +209,8 @@ def bench_node(duration, domain, rate_hz=30.0):
         lambda m: diags.append((time.monotonic(), ma.diagnostics_to_dict(m))), 10)
     # publish_clock: stamps are simulation time, so the stamps measure the achieved factor
     proc = subprocess.Popen([sys.executable, "-m", "flame_sim.ros.node", "--ros-args", "-p",
-                             f"publish_rate_hz:={rate_hz}", "-p", "publish_clock:=true"],
+                             f"publish_rate_hz:={rate_hz}", "-p", "publish_clock:=true",
+                             *[a for kv in extra for a in ("-p", kv)]],
                             env=env, cwd=REPO,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 180
@@ -249,6 +251,24 @@ def bench_node(duration, domain, rate_hz=30.0):
                 "service_rtt_ms_p99": percentile(rtts, 99),
                 "service_rtt_ms_max": max(rtts)},
     }
+
+
+def bench_paper_resolution(duration, domain, spacing=0.00145):
+    """Issue 9's case: the candle at the paper's resolution (1.45 mm, about 2,800 particles),
+    each model, the node publishing at 30 Hz and recording MCAP; the achieved real-time factor
+    (1 requested: it is the most the node can give)."""
+    rows = []
+    for model in ("paper", "physical"):
+        with tempfile.TemporaryDirectory() as tmp:
+            mcap = Path(tmp) / "candle.mcap"
+            r = bench_node(duration, domain, extra=(f"model:={model}",
+                                                    f"particle_spacing_m:={spacing}",
+                                                    f"mcap_path:={mcap}"))["rtf"]
+            r.update({"model": model, "particle_spacing_m": spacing,
+                      "mcap_bytes": mcap.stat().st_size if mcap.exists() else 0})
+            rows.append(r)
+            print("paper resolution", r, flush=True)
+    return rows
 
 
 def headless_rtf(duration):
@@ -298,6 +318,8 @@ def main(argv=None):
     rtf["headless_rtf_after"] = headless_rtf(3.0)
     write_csv(out / "node_rtf.csv", [rtf])
     print("rtf", rtf, flush=True)
+    fine = bench_paper_resolution(2 * dur, domain)
+    write_csv(out / "node_rtf_paper_resolution.csv", fine)
     lines = [
         f"flame_sim node benchmark, {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}",
         f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {platform.platform()}, "
@@ -329,11 +351,20 @@ def main(argv=None):
         f"falling_behind in {100 * rtf['falling_behind_fraction']:.0f} % of diagnostics",
         f"  ~/pause service round trip while simulating: p50 {rtf['service_rtt_ms_p50']:.2f} ms, "
         f"p99 {rtf['service_rtt_ms_p99']:.2f} ms, max {rtf['service_rtt_ms_max']:.2f} ms",
+        "candle at 1.45 mm (the paper's resolution), 30 Hz, MCAP recording, real_time_factor 1 "
+        "requested:",
     ]
+    for r in fine:
+        lines.append(f"  {r['model']} model: achieved real-time factor "
+                     f"{r['achieved_rtf_diagnostics']:.3f} (diagnostics), "
+                     f"{r['achieved_rtf_from_stamps']:.3f} (stamps); step "
+                     f"{r['step_time_ms']:.2f} ms; MCAP {r['mcap_bytes']} bytes")
     (out / "node_summary.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     stamp_results(out, "bench_node", [out / n for n in ("node_build.csv", "node_latency.csv",
-                                                        "node_rtf.csv", "node_summary.txt")],
+                                                        "node_rtf.csv",
+                                                        "node_rtf_paper_resolution.csv",
+                                                        "node_summary.txt")],
                   args.quick, {"repeats": reps, "duration_s": dur}, scenes=["candle"])
     return 0
 
