@@ -86,11 +86,12 @@ def grid_alignment(sides=(37, 40), repeats: int = 5):
 
             def density():
                 physical.density_range(s, 0, n, g.cell, g.bucket_start, layout, c, False,
-                                       f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count)
+                                       f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr,
+                                       g.nbr_len)
 
             def force():
                 physical.force_integrate_range(s, f, 0, n, g.cell, g.bucket_start, layout, c,
-                                               1e-6, False)
+                                               1e-6, False, g.nbr, g.nbr_len)
             row = {"particles": n, "side": side, "shift_spacings": shift,
                    "on_cell_faces": (side % 2 == 1) == (shift == 0.0)}
             for name, fn in (("density", density), ("force", force)):

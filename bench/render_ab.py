@@ -13,13 +13,11 @@ Writes <out>/render_ab.txt.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import pickle
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -27,7 +25,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "bench"))
-from provenance import _git, stamp  # noqa: E402
+import side_by_side  # noqa: E402
+from provenance import stamp  # noqa: E402
 
 CASES = {"3 mm": 0.003, "1.45 mm": 0.00145}
 SNAPSHOTS = 30
@@ -88,56 +87,35 @@ def run_child(repo: Path, folder: Path, tag: str, cache: Path) -> dict:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", help="the commit to compare the working tree with")
-    ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--out", default=str(REPO / "bench" / "results"))
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
-    a = ap.parse_args(argv)
+    a = side_by_side.parse_args(__doc__, 3, argv)
     if a.child:
         child(*a.child)
         return 0
-    if not a.base:
-        ap.error("--base COMMIT is required")
-    base = _git("rev-parse", "--short", "--verify", f"{a.base}^{{commit}}")
-    if not base:
-        ap.error(f"--base: {a.base!r} is not a commit of this repository")
-    head = _git("rev-parse", "--short", "HEAD")
-    out = Path(a.out)
-    out.mkdir(parents=True, exist_ok=True)
-    lines = [f"sensor renders, base {base} against the working tree (HEAD {head}); "
-             f"{os.cpu_count()} cores, load average at start {os.getloadavg()[0]:.2f}"]
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        worktree = tmp / "base"
-        subprocess.run(["git", "worktree", "add", "--detach", str(worktree), base], cwd=REPO,
-                       check=True, capture_output=True)
-        try:
-            save_snapshots(tmp)
-            rounds = []
-            for k in range(a.rounds):
-                r = {"base": run_child(worktree, tmp, "base", tmp / "cache_base"),
-                     "head": run_child(REPO, tmp, "head", tmp / "cache_head")}
-                rounds.append(r)
-                print(f"round {k}: {json.dumps(r)}", flush=True)
-            for name in CASES:
-                for cam in ("colour", "thermal"):
-                    key = f"{cam}_ms"
-                    b = [r["base"][name][key] for r in rounds]
-                    h = [r["head"][name][key] for r in rounds]
-                    ratios = [x / y for x, y in zip(b, h)]
-                    img_b = np.load(tmp / f"base {name} {cam}.npy").astype(float)
-                    img_h = np.load(tmp / f"head {name} {cam}.npy").astype(float)
-                    diff = np.abs(img_b - img_h)
-                    unit = "of 255" if cam == "colour" else "K"
-                    lines.append(
-                        f"  {name} {cam}: base {np.median(b):.2f} ms, head {np.median(h):.2f} "
-                        f"ms per frame (medians of {a.rounds} rounds); base/head per round "
-                        f"{', '.join(f'{x:.2f}' for x in ratios)}; last frame differs by at "
-                        f"most {diff.max():.3g} {unit} in {int((diff > 0).sum())} values")
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO,
-                           capture_output=True)
+    base, out = a.base, a.out
+    lines = [side_by_side.header("sensor renders", base)]
+    with side_by_side.base_checkout(base) as (tmp, worktree):
+        save_snapshots(tmp)
+        rounds = []
+        for k in range(a.rounds):
+            r = {"base": run_child(worktree, tmp, "base", tmp / "cache_base"),
+                 "head": run_child(REPO, tmp, "head", tmp / "cache_head")}
+            rounds.append(r)
+            print(f"round {k}: {json.dumps(r)}", flush=True)
+        for name in CASES:
+            for cam in ("colour", "thermal"):
+                key = f"{cam}_ms"
+                b = [r["base"][name][key] for r in rounds]
+                h = [r["head"][name][key] for r in rounds]
+                ratios = [x / y for x, y in zip(b, h)]
+                img_b = np.load(tmp / f"base {name} {cam}.npy").astype(float)
+                img_h = np.load(tmp / f"head {name} {cam}.npy").astype(float)
+                diff = np.abs(img_b - img_h)
+                unit = "of 255" if cam == "colour" else "K"
+                lines.append(
+                    f"  {name} {cam}: base {np.median(b):.2f} ms, head {np.median(h):.2f} "
+                    f"ms per frame (medians of {a.rounds} rounds); base/head per round "
+                    f"{', '.join(f'{x:.2f}' for x in ratios)}; last frame differs by at "
+                    f"most {diff.max():.3g} {unit} in {int((diff > 0).sum())} values")
     lines.append(f"load average at the end {os.getloadavg()[0]:.2f}")
     text = "\n".join(lines) + "\n"
     print(text)

@@ -50,6 +50,11 @@ def evaluate_all():
         sim = Simulation(load_scene("candle", {"model": model}))
         sim.advance(1.0, max_steps=STEPS)
         gx, gv, gT, gF, grho = sim.gas_particles()
+        # in a fixed order: the candle is symmetric, so gas on its mid-plane sits at y = +-1e-20
+        # (rounding), on a cell face: builds that round apart sort it into different cells,
+        # and the arrays come back permuted although every particle agrees
+        by_place = np.lexsort(np.round(gx, 9).T[::-1])
+        gx, gT, gF = gx[by_place], gT[by_place], gF[by_place]
         out[f"{model}_sim_x"], out[f"{model}_sim_T"], out[f"{model}_sim_F"] = gx, gT, gF
         out[f"{model}_sim_time"] = np.array([sim.time, sim.steps])
         out[f"{model}_ledger"] = sim.ledger.copy()

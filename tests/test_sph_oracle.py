@@ -5,6 +5,7 @@ import pytest
 
 import oracles
 from engine_helpers import QUIET, run_passes, scene
+from flame_sim.engine.neighbors import LIST_SLOTS, brute_force_neighbors
 from flame_sim.engine.simulation import Simulation, lattice_mass
 from flame_sim.engine.model import ModelParameters
 
@@ -117,3 +118,36 @@ def test_particles_released_at_one_point_spread_and_stay_finite():
     assert np.all(np.isfinite(x)) and np.all(np.isfinite(sim.fields.v[:sim.n]))
     spread = np.sqrt(((x - x.mean(0)) ** 2).sum(1)).mean()
     assert spread > 0.3 * sim.params.particle_spacing_m
+
+
+@pytest.mark.parametrize("model", ["paper", "physical"])
+def test_force_pass_reads_the_neighbours_the_density_pass_found(model):
+    """The density pass lists each gas particle's neighbours for the force pass: the list is
+    exactly the particles within h (brute force), the particle itself included."""
+    x, v, T, F = _cloud(11)
+    m = lattice_mass(ModelParameters())
+    out = run_passes(x, v, T, F, m, 0.006, model=model)
+    expected = brute_force_neighbors(out["x"], 0.006)
+    assert out["listed_count"].min() > 1
+    for i in range(len(x)):
+        np.testing.assert_array_equal(out["listed"][i], expected[i])
+
+
+def test_passes_match_oracle_where_neighbourhoods_overflow_the_list():
+    """A cloud compressed 2.5x per axis: nearly every particle has more neighbours than the
+    list has slots, so the force pass scans again, and the forces and exchanges still match
+    the oracle."""
+    x, v, T, F = _cloud(5, n=512, spacing=0.0012)
+    h = 0.006
+    m = lattice_mass(ModelParameters())
+    out = run_passes(x, v, T, F, m, h, stiffness=16.0, mu=5e-4 * 1.18, k_h=3e-4, k_f=8e-7,
+                     clamp=False)
+    assert np.mean(out["listed_count"] >= LIST_SLOTS) > 0.5
+    xs, vs, Ts, Fs = out["x"], out["v"], out["T"], out["F"]
+    rho = oracles.density(xs, m, h)
+    p = 16.0 * (rho - 1.18)
+    np.testing.assert_allclose(out["acc"], oracles.accelerations(xs, vs, rho, p, m, h,
+                                                                 5e-4 * 1.18),
+                               rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(out["dT"], oracles.heat_rate(xs, rho, Ts, m, h, 3e-4, "mueller"),
+                               rtol=1e-8, atol=1e-8)

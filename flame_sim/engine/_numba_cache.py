@@ -16,7 +16,7 @@ _STAMP = "engine_sources.sha256"
 # the modules with compiled code (front ends are left out: editing them needs no recompile)
 _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resampling.py",
              "simulation.py", "particles.py", "threads.py", "layout.py", "step.py",
-             "ghost_air.py", "models/paper.py", "models/physical.py")
+             "ghost_air.py", "emission.py", "models/paper.py", "models/physical.py")
 
 
 def _cache_dirs():

@@ -42,13 +42,17 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
     x0, v0, T0, F0, Y0 = (a[:n].copy() for a in (s.x, s.v, s.T, s.F, s.Y))
     if model == "paper":
         paper.density_pass(s, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol, f.p,
-                           f.flame_nbr, f.nbr_count)
-        paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+                           f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
+        paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, g.nbr,
+                                   g.nbr_len)
     else:
         physical.density_pass(s, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol,
-                              f.p, f.flame_nbr, f.nbr_count)
-        physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt)
+                              f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
+        physical.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, g.nbr,
+                                      g.nbr_len)
     return dict(order=g.order[:n].copy(), x=x0, v=v0, T=T0, F=F0, Y=Y0, rho=f.rho[:n].copy(),
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),
                 dT=(f.T[:n] - T0) / dt, dF=(f.F[:n] - F0) / dt, dY=(f.Y[:n] - Y0) / dt,
-                flame_neighbors=f.flame_nbr[:n].copy(), count=f.nbr_count[:n].copy())
+                flame_neighbors=f.flame_nbr[:n].copy(), count=f.nbr_count[:n].copy(),
+                listed=[np.sort(g.nbr[i, :g.nbr_len[i]]) for i in range(n)],
+                listed_count=g.nbr_len[:n].copy())

@@ -6,7 +6,10 @@ no domain is declared and a flame may drift anywhere. Particles are counting-sor
 lists are built: each pass scans, for particle i, the nine rows of three cells around its cell
 (`row_first_bucket`, `row_ranges`), which are nine runs of consecutive buckets, i.e. nine
 contiguous index ranges of the sorted arrays (the approach of the project's numba yardstick and
-of most GPU SPH codes).
+of most GPU SPH codes). The density pass scans; while it does, it lists each particle's
+neighbours (`list_candidate`), and the force pass of the same step reads that list
+(`listed_neighbors`) instead of scanning again: a scan tests about 216 candidates for the 27-40
+that lie within h, and the force pass's pair loop is the costlier one.
 
 The bucket of a cell is its linear index over the cloud's bounding box of cells, modulo the table
 size: key = (ix - ox) + sx (iy - oy) + sx sy (iz - oz), sx and sy powers of two at least 3 above
@@ -26,6 +29,10 @@ _MAX_STRIDE = 1 << 10  # beyond a box this wide (in cells), keys wrap: correct, 
 # into distinct buckets (a fixed, deterministic list).
 _ODD_STRIDES = ((19349663, 83492791), (73856093, 19349669), (2654435761, 805459861),
                 (1000003, 998244353))
+# Slots of a particle's neighbour list: 27 neighbours on the rest lattice (h = 2d), more only
+# where the gas is compressed over 2.3x; a particle with 64 or more is scanned again by the force
+# pass (listed_neighbors), so the list never limits what is found.
+LIST_SLOTS = 64
 
 
 def table_size_for(n: int) -> int:
@@ -186,6 +193,28 @@ def neighbors_by_scan(x, n, h, cell, bucket_start, layout, i, out):
                     out[count] = j
                 count += 1
     return count
+
+
+@njit(inline="always", cache=True)
+def list_candidate(nbr, i, count, j, within):
+    """The density pass's scan met j: store it in i's next slot and count it when it lies
+    within h. Branch-free (a candidate that is not a neighbour is overwritten by the next), so
+    the scan loop still vectorises; past the last slot it only counts. Returns the count."""
+    nbr[i, min(count, nbr.shape[1] - 1)] = j
+    return count + (1 if within else 0)
+
+
+@njit(inline="always", cache=True)
+def listed_neighbors(x, h, cell, bucket_start, layout, i, nbr, nbr_len):
+    """The neighbours of i that the density pass listed (i included), in scan order; a
+    particle with as many as the list's slots is scanned again (the same order): its last
+    slot may hold a later candidate."""
+    count = nbr_len[i]
+    if count < nbr.shape[1]:
+        return nbr[i, :count]
+    out = np.empty(count, nbr.dtype)
+    neighbors_by_scan(x, 0, h, cell, bucket_start, layout, i, out)
+    return out
 
 
 def brute_force_neighbors(x: np.ndarray, h: float):

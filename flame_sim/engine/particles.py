@@ -38,7 +38,8 @@ INT_FIELDS = {"solid": np.int32, "flame_nbr": np.int32, "nbr_count": np.int32,
 Sorted = namedtuple("Sorted", ["x", "v", "T", "F", "Y", "solid"])
 
 # Buffers of the neighbour search.
-Grid = namedtuple("Grid", ["cell", "bucket_start", "order", "bucket_of", "tmp_cell", "fill"])
+Grid = namedtuple("Grid", ["cell", "bucket_start", "order", "bucket_of", "tmp_cell", "fill",
+                           "nbr", "nbr_len"])
 
 # Proposed additions, applied at the start of the next step.
 Pending = namedtuple("Pending", ["x", "v", "accepted", "scratch_cell", "bucket_start", "order",
@@ -94,12 +95,14 @@ def allocate_pending(capacity: int, dtype) -> Pending:
 
 
 def allocate_grid(capacity: int) -> Grid:
-    from .neighbors import table_size_for
+    from .neighbors import LIST_SLOTS, table_size_for
     m = table_size_for(capacity)
     return Grid(
         cell=np.zeros((capacity, 3), dtype=np.int64), bucket_start=np.zeros(m + 1, dtype=np.int64),
         order=np.zeros(capacity, dtype=np.int64), bucket_of=np.zeros(capacity, dtype=np.int64),
-        tmp_cell=np.zeros((capacity, 3), dtype=np.int64), fill=np.zeros(m, dtype=np.int64))
+        tmp_cell=np.zeros((capacity, 3), dtype=np.int64), fill=np.zeros(m, dtype=np.int64),
+        nbr=np.zeros((capacity, LIST_SLOTS), dtype=np.int32),
+        nbr_len=np.zeros(capacity, dtype=np.int32))
 
 
 def allocate_sites(capacity: int) -> SiteTable:

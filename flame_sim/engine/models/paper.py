@@ -5,7 +5,8 @@ T and F, the ambient air as a drag toward the wind. Kept as it is (`model: paper
 chart can compare it with the physical model.
 
 One step = resample if due / sort / density pass / force-and-integrate pass (pseudo-code 1);
-the two passes scan the sorted grid directly (no neighbour lists).
+the density pass scans the sorted grid and lists the neighbours it finds, the force pass reads
+that list (neighbors.py).
 """
 import math
 
@@ -27,7 +28,7 @@ from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K
                       L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC,
                       M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import row_first_bucket, row_ranges
+from ..neighbors import list_candidate, listed_neighbors, row_first_bucket, row_ranges
 from ..particles import GAS
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
@@ -132,12 +133,13 @@ def reduce_chunks(part, n_max):
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
-                  flame_nbr, nbr_count):
+                  flame_nbr, nbr_count, nbr, nbr_len):
     """rho_i = sum_j m_j W_poly6(r_ij), j = i included, and p_i by the state equation (clamped
     at 0 by default). Solid particles stand for a full-density wall: rho_0 (so p = 0), no sum,
     except that burning ones count their neighbours for resampling (5.2.1). Counts flame
     neighbours (5.2.2) while the pairs are visited -- only with `counts`: resampling needs them
-    every few steps, and without them the sum is a branch-free loop. Returns (max gas
+    every few steps, and without them the sum is a branch-free loop. Lists each scanned
+    particle's neighbours for the force pass (neighbors.list_candidate). Returns (max gas
     density, max |v|). The outputs are plain arrays: numba 0.68 drops writes made through
     namedtuple attributes inside prange."""
     h = c[K_H]
@@ -161,10 +163,12 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             p[i] = 0.0
             flame_nbr[i] = 0
             nbr_count[i] = 0
+            nbr_len[i] = 0
             continue
         acc = 0.0
         flames = 0
         count = 0
+        listed = 0
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
         xi2 = s.x[i, 2]
@@ -179,7 +183,9 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                         r0 = xi0 - s.x[j, 0]
                         r1 = xi1 - s.x[j, 1]
                         r2 = xi2 - s.x[j, 2]
-                        acc += poly6(min(r0 * r0 + r1 * r1 + r2 * r2, h2), h2, c_poly6)
+                        rr = r0 * r0 + r1 * r1 + r2 * r2
+                        acc += poly6(min(rr, h2), h2, c_poly6)
+                        listed = list_candidate(nbr, i, listed, j, rr < h2)
                     continue
                 for j in range(lo, hi):
                     r0 = xi0 - s.x[j, 0]
@@ -188,10 +194,12 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                     rr = r0 * r0 + r1 * r1 + r2 * r2
                     if rr >= h2:
                         continue
+                    listed = list_candidate(nbr, i, listed, j, True)
                     acc += poly6(rr, h2, c_poly6)
                     count += 1
                     if is_flame(s.T[j], s.F[j], t_ign, f_min):
                         flames += 1
+        nbr_len[i] = listed
         flame_nbr[i] = flames
         nbr_count[i] = count
         if kind == GAS:
@@ -209,14 +217,14 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count):
+                 nbr_count, nbr, nbr_len):
     """density_range over all n particles: on several threads, in pass_chunks balanced chunks
     that the threads claim in turn; the same returns, maxima over the chunks."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
-                             flame_nbr, nbr_count)
+                             flame_nbr, nbr_count, nbr, nbr_len)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 2))
     claimed = chunk_counter()
@@ -227,7 +235,7 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
                 break
             part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
                                                    bucket_start, layout, c, counts, rho, vol,
-                                                   p, flame_nbr, nbr_count)
+                                                   p, flame_nbr, nbr_count, nbr, nbr_len)
     t = reduce_chunks(part, 2)
     return t[0], t[1]
 
@@ -235,7 +243,8 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
 # The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
 # loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals, nbr,
+                          nbr_len):
     """Per gas particle, one visit of each pair: pressure and viscosity accelerations (Müller
     2003), colour normal, the paper's heat and fuel diffusions (4.5, 4.6) -- then, per particle
     (pseudo-code 1's second loop): buoyancy (4.4), the reaction (4.7) in closed form on flame
@@ -261,7 +270,6 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
     t_amb = c[K_TAMB]
     decay = wind_relaxation_factor(dt, c[K_TAU])
     r_min = MIN_DISTANCE_FRACTION * h
-    mask = layout[0]
     diffuse = k_h != 0.0 or k_f != 0.0
     a2max = 0.0
     dvisc = 0.0
@@ -296,54 +304,48 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
         sum_fuel = 0.0
         from_solids_T = 0.0
         from_solids_F = 0.0
-        for row in range(9):
-            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
-            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            for piece in range(2):  # the second piece is empty unless the table wraps
-                lo = lo1 if piece == 0 else lo2
-                hi = hi1 if piece == 0 else hi2
-                for j in range(lo, hi):
-                    if j == i:
-                        continue
-                    r0 = xi0 - s.x[j, 0]
-                    r1 = xi1 - s.x[j, 1]
-                    r2 = xi2 - s.x[j, 2]
-                    rr = r0 * r0 + r1 * r1 + r2 * r2
-                    if rr >= h2:
-                        continue
-                    r = math.sqrt(rr)
-                    vol_j = f.vol[j]
-                    if normals:
-                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                        n0 += g * r0
-                        n1 += g * r1
-                        n2 += g * r2
-                    if not is_gas:
-                        continue
-                    solid_j = s.solid[j] != GAS
-                    # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
-                    # hard as the gas presses, although its own density is rho_0 by definition.
-                    p_j = p_i if solid_j else f.p[j]
-                    lap = c_lapl * (h - r)
-                    m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
-                                               s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
-                                               s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
-                    a0 += m0
-                    a1 += m1
-                    a2 += m2
-                    sum_visc += vol_j * lap
-                    if not diffuse:
-                        continue
-                    w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                    heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
-                    fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
-                    dT += heat
-                    dF += fuel
-                    sum_heat += vol_j * w
-                    sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
-                    if solid_j:
-                        from_solids_T += heat
-                        from_solids_F += fuel
+        near = listed_neighbors(s.x, h, cell, bucket_start, layout, i, nbr, nbr_len)
+        for t in range(near.shape[0]):
+            j = near[t]
+            if j == i:
+                continue
+            r0 = xi0 - s.x[j, 0]
+            r1 = xi1 - s.x[j, 1]
+            r2 = xi2 - s.x[j, 2]
+            rr = r0 * r0 + r1 * r1 + r2 * r2
+            r = math.sqrt(rr)
+            vol_j = f.vol[j]
+            if normals:
+                g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                n0 += g * r0
+                n1 += g * r1
+                n2 += g * r2
+            if not is_gas:
+                continue
+            solid_j = s.solid[j] != GAS
+            # A wall mirrors the gas's own pressure (Akinci et al. 2012): it pushes back as
+            # hard as the gas presses, although its own density is rho_0 by definition.
+            p_j = p_i if solid_j else f.p[j]
+            lap = c_lapl * (h - r)
+            m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
+                                       s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
+                                       s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
+            a0 += m0
+            a1 += m1
+            a2 += m2
+            sum_visc += vol_j * lap
+            if not diffuse:
+                continue
+            w = laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+            heat = heat_diffusion_pair(k_h, vol_j, T_i, s.T[j], w)
+            fuel = fuel_diffusion_pair(k_f, vol_j, T_i, s.T[j], F_i, s.F[j], w)
+            dT += heat
+            dF += fuel
+            sum_heat += vol_j * w
+            sum_fuel += 0.5 * (T_i + s.T[j]) * vol_j * w
+            if solid_j:
+                from_solids_T += heat
+                from_solids_F += fuel
         f.normal[i, 0] = n0
         f.normal[i, 1] = n1
         f.normal[i, 2] = n2
@@ -389,14 +391,16 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, nbr, nbr_len,
+                         normals=True):
     """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
     chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
     order (so the result does not depend on which thread ran which chunk). Same returns."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals,
+                                     nbr, nbr_len)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 7))
     claimed = chunk_counter()
@@ -406,7 +410,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
             if k >= n_chunks:
                 break
             r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
-                                      layout, c, dt, normals)
+                                      layout, c, dt, normals, nbr, nbr_len)
             for m in range(7):
                 part[k, m] = r[m]
     t = reduce_chunks(part, 4)
@@ -438,10 +442,10 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
         rho_max, vmax = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho,
-                                     f.vol, f.p, f.flame_nbr, f.nbr_count)
+                                     f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
         (amax, dvisc, dheat, dfuel, released, heat_solids,
          fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
-                                             resample)
+                                             g.nbr, g.nbr_len, resample)
         ledger[L_HEAT_RELEASED] += mass * c[K_CP] * released
         ledger[L_HEAT_FROM_SOLIDS] += mass * c[K_CP] * heat_solids
         ledger[L_FUEL_FROM_SOLIDS] += mass * fuel_solids

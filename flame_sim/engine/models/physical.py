@@ -40,7 +40,7 @@ from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N,
                       L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
                       M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import row_first_bucket, row_ranges
+from ..neighbors import list_candidate, listed_neighbors, row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
@@ -55,13 +55,14 @@ KEEP_FUEL_ABOVE = 1e-3
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
-                  flame_nbr, nbr_count):
+                  flame_nbr, nbr_count, nbr, nbr_len):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (clamped at 0 by default, as in the paper model: the shell is built a
     spacing away from the gas, so the interface is slightly rarefied). Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
     solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
-    gas/solid neighbours only with `counts` (the steps whose resampling reads them). Returns
-    max gas density. The
+    gas/solid neighbours only with `counts` (the steps whose resampling reads them). Lists each
+    scanned particle's neighbours for the force pass (neighbors.list_candidate). Returns max
+    gas density. The
     outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
     h = c[K_H]
     h2 = h * h
@@ -82,10 +83,12 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             p[i] = 0.0
             flame_nbr[i] = 0
             nbr_count[i] = 0
+            nbr_len[i] = 0
             continue
         acc = 0.0
         flames = 0
         count = 0
+        listed = 0
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
         xi2 = s.x[i, 2]
@@ -102,6 +105,7 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                     rr = r0 * r0 + r1 * r1 + r2 * r2
                     if rr >= h2:
                         continue
+                    listed = list_candidate(nbr, i, listed, j, True)
                     acc += poly6(rr, h2, c_poly6)
                     if not counts:
                         continue
@@ -111,6 +115,7 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                     count += 1
                     if is_flame(s.T[j], s.F[j], t_ign, f_min):
                         flames += 1
+        nbr_len[i] = listed
         if counts:
             flame_nbr[i] = flames
             nbr_count[i] = count
@@ -129,14 +134,14 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count):
+                 nbr_count, nbr, nbr_len):
     """density_range over all n particles: on several threads, in pass_chunks balanced chunks
     that the threads claim in turn; returns the max gas density over the chunks."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
         return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
-                             flame_nbr, nbr_count)
+                             flame_nbr, nbr_count, nbr, nbr_len)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 1))
     claimed = chunk_counter()
@@ -146,14 +151,16 @@ def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame
             if k >= n_chunks:
                 break
             part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
-                                       layout, c, counts, rho, vol, p, flame_nbr, nbr_count)
+                                       layout, c, counts, rho, vol, p, flame_nbr, nbr_count,
+                                       nbr, nbr_len)
     return reduce_chunks(part, 1)[0]
 
 
 # The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
 # loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals):
+def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals, nbr,
+                          nbr_len):
     """Per gas particle, one visit of each pair: pressure (ghost air at the ambient p = 0,
     walls mirroring p_i) and viscosity (ghost air at its velocity) accelerations, the colour
     normal of gas and solids, and the conservative exchange of heat (with gas and solids),
@@ -181,7 +188,6 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
     stoich = c[K_STOICH]
     decay = wind_relaxation_factor(dt, c[K_TAU])
     r_min = MIN_DISTANCE_FRACTION * h
-    mask = layout[0]
     a2max = 0.0
     dvisc = 0.0
     dheat = 0.0
@@ -218,59 +224,53 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
         sum_heat = 0.0
         sum_fuel = 0.0
         from_solids = 0.0
-        for row in range(9):
-            first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
-            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            for piece in range(2):  # the second piece is empty unless the table wraps
-                lo = lo1 if piece == 0 else lo2
-                hi = hi1 if piece == 0 else hi2
-                for j in range(lo, hi):
-                    if j == i:
-                        continue
-                    r0 = xi0 - s.x[j, 0]
-                    r1 = xi1 - s.x[j, 1]
-                    r2 = xi2 - s.x[j, 2]
-                    rr = r0 * r0 + r1 * r1 + r2 * r2
-                    if rr >= h2:
-                        continue
-                    kj = s.solid[j]
-                    r = math.sqrt(rr)
-                    vol_j = f.vol[j]
-                    if normals and kj != GHOST:  # it points into gas and solids, not air
-                        g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
-                        n0 += g * r0
-                        n1 += g * r1
-                        n2 += g * r2
-                    if not is_gas:
-                        continue
-                    if kj == GHOST:
-                        p_j = 0.0
-                    elif kj >= 0:
-                        p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
-                    else:
-                        p_j = f.p[j]
-                    lap = c_lapl * (h - r)
-                    m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
-                                               s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
-                                               s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
-                    a0 += m0
-                    a1 += m1
-                    a2 += m2
-                    sum_visc += vol_j * lap
-                    if kj == GHOST:
-                        continue  # the air shell exchanges momentum only (zero scalar flux)
-                    vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
-                    w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
-                    heat = k_h * w * (s.T[j] - T_i)
-                    dT += heat
-                    sum_heat += w
-                    if kj >= 0:
-                        from_solids += heat
-                        continue  # solids exchange heat only: fuel comes from the source rate
-                    kf_ij = k_f * 0.5 * (T_i + s.T[j])
-                    dF += kf_ij * w * (s.F[j] - F_i)
-                    dY += k_h * w * (s.Y[j] - Y_i)
-                    sum_fuel += kf_ij * w
+        near = listed_neighbors(s.x, h, cell, bucket_start, layout, i, nbr, nbr_len)
+        for t in range(near.shape[0]):
+            j = near[t]
+            if j == i:
+                continue
+            r0 = xi0 - s.x[j, 0]
+            r1 = xi1 - s.x[j, 1]
+            r2 = xi2 - s.x[j, 2]
+            rr = r0 * r0 + r1 * r1 + r2 * r2
+            kj = s.solid[j]
+            r = math.sqrt(rr)
+            vol_j = f.vol[j]
+            if normals and kj != GHOST:  # it points into gas and solids, not air
+                g = color_normal_pair(vol_j, grad_poly6_factor(rr, h2, c_grad_poly6))
+                n0 += g * r0
+                n1 += g * r1
+                n2 += g * r2
+            if not is_gas:
+                continue
+            if kj == GHOST:
+                p_j = 0.0
+            elif kj >= 0:
+                p_j = p_i  # a wall mirrors the gas pressure (Akinci et al. 2012)
+            else:
+                p_j = f.p[j]
+            lap = c_lapl * (h - r)
+            m0, m1, m2 = momentum_pair(i, j, r0, r1, r2, r, r_min, vol_j, p_i, p_j,
+                                       s.v[j, 0] - s.v[i, 0], s.v[j, 1] - s.v[i, 1],
+                                       s.v[j, 2] - s.v[i, 2], h, c_grad_spiky, lap, mu)
+            a0 += m0
+            a1 += m1
+            a2 += m2
+            sum_visc += vol_j * lap
+            if kj == GHOST:
+                continue  # the air shell exchanges momentum only (zero scalar flux)
+            vol_ij = symmetric_pair_volume(mass, rho_i, f.rho[j])
+            w = vol_ij * laplacian_weight(r, h, c_lapl, c_grad_poly6, kind_lapl)
+            heat = k_h * w * (s.T[j] - T_i)
+            dT += heat
+            sum_heat += w
+            if kj >= 0:
+                from_solids += heat
+                continue  # solids exchange heat only: fuel comes from the source rate
+            kf_ij = k_f * 0.5 * (T_i + s.T[j])
+            dF += kf_ij * w * (s.F[j] - F_i)
+            dY += k_h * w * (s.Y[j] - Y_i)
+            sum_fuel += kf_ij * w
         if normals:
             f.normal[i, 0] = n0
             f.normal[i, 1] = n1
@@ -325,14 +325,16 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=True):
+def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, nbr, nbr_len,
+                         normals=True):
     """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
     chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
     order (so the result does not depend on which thread ran which chunk). Same returns."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals)
+        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals,
+                                     nbr, nbr_len)
     bounds = balanced_bounds(s.solid, n, n_chunks)
     part = np.empty((n_chunks, 8))
     claimed = chunk_counter()
@@ -342,7 +344,7 @@ def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, normals=Tru
             if k >= n_chunks:
                 break
             r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
-                                      layout, c, dt, normals)
+                                      layout, c, dt, normals, nbr, nbr_len)
             for m in range(8):
                 part[k, m] = r[m]
     t = reduce_chunks(part, 4)
@@ -377,10 +379,10 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
         rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho, f.vol,
-                               f.p, f.flame_nbr, f.nbr_count)
+                               f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
         (amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
          radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
-                                          resample)
+                                          g.nbr, g.nbr_len, resample)
         room = int(c[K_LIMIT]) - (n - counters[C_GHOSTS])  # the budget counts gas and solids
         n_now, emitted, emitted_heat, refused = emit_fuel_vapour(
             f, n, capacity, room, sources, mass, c[K_SPACING], c[K_TAMB], dt)

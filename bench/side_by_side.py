@@ -1,0 +1,56 @@
+"""What the A/B benchmarks (render_ab.py, step_ab.py) share: the command line, the base commit
+checked out in a temporary worktree, and the header line of their report."""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import subprocess
+import tempfile
+from pathlib import Path
+
+from provenance import REPO, _git
+
+
+def parse_args(doc: str, child_args: int, argv=None):
+    """--base COMMIT (resolved to its short hash in .base), --rounds, --out; and the hidden
+    --child with `child_args` values the parent passes to its child processes."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--base", help="the commit to compare the working tree with")
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--out", default=str(REPO / "bench" / "results"))
+    ap.add_argument("--child", nargs=child_args, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        return a
+    if not a.base:
+        ap.error("--base COMMIT is required")
+    base = _git("rev-parse", "--short", "--verify", f"{a.base}^{{commit}}")
+    if not base:
+        ap.error(f"--base: {a.base!r} is not a commit of this repository")
+    a.base = base
+    a.out = Path(a.out)
+    a.out.mkdir(parents=True, exist_ok=True)
+    return a
+
+
+def header(what: str, base: str) -> str:
+    head = _git("rev-parse", "--short", "HEAD")
+    return (f"{what}, base {base} against the working tree (HEAD {head}); {os.cpu_count()} "
+            f"cores, load average at start {os.getloadavg()[0]:.2f}")
+
+
+@contextlib.contextmanager
+def base_checkout(base: str):
+    """(a temporary folder, the base commit checked out in a worktree inside it); both removed
+    afterwards."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        worktree = tmp / "base"
+        subprocess.run(["git", "worktree", "add", "--detach", str(worktree), base], cwd=REPO,
+                       check=True, capture_output=True)
+        try:
+            yield tmp, worktree
+        finally:
+            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO,
+                           capture_output=True)

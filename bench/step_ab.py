@@ -1,0 +1,146 @@
+"""Side-by-side cost of the engine's step at two commits.
+
+    .venv/bin/python bench/step_ab.py --base COMMIT [--rounds 3] [--out bench/results]
+
+The base commit is checked out in a temporary worktree. Each round runs every case in a child
+process of the base, then of the working tree (A B A B, each side with its own numba cache, so
+neither build's cache is the other's), and keeps what the child measured:
+- the dam break of bench/peers.py (plain WCSPH, the working tree's scene for both sides) at
+  about 2.7k and 10.6k fluid particles: particle-steps per second over a fixed number of
+  steps after a warm-up, on one thread and on two (FLAME_SIM_THREADS);
+- the candle at the paper's resolution (1.45 mm), paper and physical model, one thread:
+  microseconds per step and per particle-step over 0.3 s after a 0.5 s spin-up. The two
+  builds round differently (the sums run in another order), so their flames drift apart and
+  the particle counts differ a little: the cost per particle-step is the figure to compare.
+Ratios are taken within a round (base cost / working-tree cost: above 1 the working tree is
+faster). Writes <out>/step_ab.txt.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "bench"))
+import side_by_side  # noqa: E402
+from provenance import stamp  # noqa: E402
+
+# name: (kind, size or spacing, threads)
+CASES = {
+    "dam break 2.7k, 1 thread": ("dam", 2744, 1),
+    "dam break 10.6k, 1 thread": ("dam", 10648, 1),
+    "dam break 10.6k, 2 threads": ("dam", 10648, 2),
+    "candle paper 1.45 mm": ("paper", 0.00145, 1),
+    "candle physical 1.45 mm": ("physical", 0.00145, 1),
+}
+DAM_PARTICLE_STEPS = 3e6   # steps = this / particles, so each case runs a few seconds
+SPIN_UP_S = 0.5
+WINDOW_S = 0.3
+
+
+def child(repo: str, name: str):
+    """Runs in the checkout `repo` (its flame_sim first on the path): one case, JSON out."""
+    sys.path.insert(0, repo)
+    kind, size, _ = CASES[name]
+    if kind == "dam":
+        from common import simulation
+        from peers import engine_scene
+        sim = simulation(engine_scene(size))
+        sim.advance(1e6, max_steps=5)
+        steps = max(20, int(DAM_PARTICLE_STEPS / size))
+        t0 = time.perf_counter()
+        sim.advance(1e6, max_steps=steps)
+        wall = time.perf_counter() - t0
+        gas = int((sim.fields.solid[:sim.n] < 0).sum())
+        out = {"particle_steps_per_s": gas * steps / wall, "particles": gas}
+    else:
+        from flame_sim.engine.config import load_scene
+        from flame_sim.engine.simulation import Simulation
+        sim = Simulation(load_scene("candle", {"model": kind, "particle_spacing_m": size}))
+        sim.advance(SPIN_UP_S)
+        steps0 = sim.steps
+        t0 = time.perf_counter()
+        sim.advance(WINDOW_S)
+        wall = time.perf_counter() - t0
+        steps = sim.steps - steps0
+        out = {"us_per_step": 1e6 * wall / steps, "particles": sim.n,
+               "ns_per_particle_step": 1e9 * wall / steps / sim.n,
+               "wall_per_sim_s": wall / WINDOW_S}
+    import flame_sim
+    out["finite"] = bool(sim.statistics()["finite"])
+    out["engine"] = flame_sim.__file__
+    print(json.dumps(out))
+
+
+def run_child(repo: Path, name: str, cache: Path) -> dict:
+    threads = CASES[name][2]
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), FLAME_SIM_THREADS=str(threads),
+               NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
+    done = subprocess.run([sys.executable, __file__, "--child", str(repo), name],
+                          capture_output=True, text=True, env=env, cwd=repo)
+    if done.returncode != 0:
+        raise RuntimeError(f"{repo} {name}: {done.stderr.strip()[-600:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if not Path(result.pop("engine")).resolve().is_relative_to(repo.resolve()):
+        raise RuntimeError(f"{name}: the child ran another checkout's engine")
+    return result
+
+
+def cost(result: dict) -> float:
+    """Seconds per particle-step: lower is faster."""
+    if "particle_steps_per_s" in result:
+        return 1.0 / result["particle_steps_per_s"]
+    return 1e-9 * result["ns_per_particle_step"]
+
+
+def main(argv=None) -> int:
+    a = side_by_side.parse_args(__doc__, 2, argv)
+    if a.child:
+        child(*a.child)
+        return 0
+    base, out = a.base, a.out
+    lines = [side_by_side.header("engine step", base)]
+    rounds = []
+    with side_by_side.base_checkout(base) as (tmp, worktree):
+        for k in range(a.rounds):
+            r = {}
+            for name in CASES:
+                r[name] = {"base": run_child(worktree, name, tmp / "cache_base"),
+                           "head": run_child(REPO, name, tmp / "cache_head")}
+            rounds.append(r)
+            print(f"round {k}: {json.dumps(r)}", flush=True)
+    for name in CASES:
+        b = [r[name]["base"] for r in rounds]
+        h = [r[name]["head"] for r in rounds]
+        ratios = [cost(x) / cost(y) for x, y in zip(b, h)]
+        if "particle_steps_per_s" in b[0]:
+            what = (f"base {np.median([x['particle_steps_per_s'] for x in b]) / 1e6:.3f}, "
+                    f"head {np.median([x['particle_steps_per_s'] for x in h]) / 1e6:.3f} M "
+                    f"particle-steps/s")
+        else:
+            what = (f"base {np.median([x['us_per_step'] for x in b]):.0f} us/step "
+                    f"({np.median([x['ns_per_particle_step'] for x in b]):.0f} ns per "
+                    f"particle-step, {b[0]['particles']} particles), head "
+                    f"{np.median([x['us_per_step'] for x in h]):.0f} us/step "
+                    f"({np.median([x['ns_per_particle_step'] for x in h]):.0f} ns, "
+                    f"{h[0]['particles']})")
+        finite = all(x["finite"] for x in b + h)
+        lines.append(f"  {name}: {what} (medians of {a.rounds} rounds); base/head per round "
+                     f"{', '.join(f'{x:.2f}' for x in ratios)}; all finite: {finite}")
+    lines.append(f"load average at the end {os.getloadavg()[0]:.2f}")
+    text = "\n".join(lines) + "\n"
+    print(text)
+    (out / "step_ab.txt").write_text(text)
+    stamp(out, "step_ab", [out / "step_ab.txt"], False,
+          {"base": base, "rounds": a.rounds, "cases": list(CASES)}, scenes=["candle"])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
