@@ -2,14 +2,14 @@
 
 Cells of size h are virtual: integer cell coordinates are hashed into a table of 2^k buckets, so
 no domain is declared and a flame may drift anywhere. Particles are counting-sorted by bucket
-(`sort_by_cell`) and the caller gathers every per-particle field into that order. No neighbour
-lists are built: each pass scans, for particle i, the nine rows of three cells around its cell
-(`row_first_bucket`, `row_ranges`), which are nine runs of consecutive buckets, i.e. nine
-contiguous index ranges of the sorted arrays (the approach of the project's numba yardstick and
-of most GPU SPH codes). The density pass scans; while it does, it lists each particle's
-neighbours (`list_candidate`), and the force pass of the same step reads that list
-(`listed_neighbors`) instead of scanning again: a scan tests about 216 candidates for the 27-40
-that lie within h, and the force pass's pair loop is the costlier one.
+(`sort_by_cell`) and the caller gathers every per-particle field into that order. The density
+pass scans, for particle i, the nine rows of three cells around its cell (`row_first_bucket`,
+`row_ranges`), which are nine runs of consecutive buckets, i.e. nine contiguous index ranges of
+the sorted arrays (the approach of the project's numba yardstick and of most GPU SPH codes);
+while it does, it lists each particle's neighbours (`list_candidate`), and the force pass of
+the same step reads that list (`listed_neighbors`) instead of scanning again: a scan tests
+about 216 candidates for the 27-40 that lie within h, and the force pass's pair loop is the
+costlier one. The list lives one step (no skin, nothing to invalidate).
 
 The bucket of a cell is its linear index over the cloud's bounding box of cells, modulo the table
 size: key = (ix - ox) + sx (iy - oy) + sx sy (iz - oz), sx and sy powers of two at least 3 above
@@ -199,7 +199,8 @@ def neighbors_by_scan(x, n, h, cell, bucket_start, layout, i, out):
 def list_candidate(nbr, i, count, j, within):
     """The density pass's scan met j: store it in i's next slot and count it when it lies
     within h. Branch-free (a candidate that is not a neighbour is overwritten by the next), so
-    the scan loop still vectorises; past the last slot it only counts. Returns the count."""
+    the paper model's density sum keeps no data-dependent branch; past the last slot it only
+    counts. Returns the count."""
     nbr[i, min(count, nbr.shape[1] - 1)] = j
     return count + (1 if within else 0)
 
