@@ -16,7 +16,6 @@ from __future__ import annotations
 import json
 import os
 import pickle
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -80,10 +79,7 @@ def child(repo: str, folder: str, tag: str):
 
 
 def run_child(repo: Path, folder: Path, tag: str, cache: Path) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache))
-    done = subprocess.run([sys.executable, __file__, "--child", str(repo), str(folder), tag],
-                          capture_output=True, text=True, env=env, cwd=repo, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    return side_by_side.run_child(__file__, repo, (folder, tag), cache)
 
 
 def main(argv=None) -> int:

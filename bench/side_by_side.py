@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import json
 import os
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
@@ -54,3 +56,15 @@ def base_checkout(base: str):
         finally:
             subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO,
                            capture_output=True)
+
+
+def run_child(script: str, repo: Path, args, cache: Path, **env) -> dict:
+    """`script --child repo *args` in a child process run in `repo` with its own numba cache
+    (and `env` on top): the JSON of its last line of output; its error, named, if it fails."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), **env)
+    done = subprocess.run([sys.executable, script, "--child", str(repo), *map(str, args)],
+                          capture_output=True, text=True, env=env, cwd=repo)
+    if done.returncode != 0:
+        raise RuntimeError(f"{repo} {' '.join(map(str, args))}: "
+                           f"{done.stderr.strip()[-600:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -79,14 +78,9 @@ def child(repo: str, name: str):
 
 
 def run_child(repo: Path, name: str, cache: Path) -> dict:
-    threads = CASES[name][2]
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), FLAME_SIM_THREADS=str(threads),
-               NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
-    done = subprocess.run([sys.executable, __file__, "--child", str(repo), name],
-                          capture_output=True, text=True, env=env, cwd=repo)
-    if done.returncode != 0:
-        raise RuntimeError(f"{repo} {name}: {done.stderr.strip()[-600:]}")
-    result = json.loads(done.stdout.strip().splitlines()[-1])
+    result = side_by_side.run_child(
+        __file__, repo, (name,), cache, FLAME_SIM_THREADS=str(CASES[name][2]),
+        NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
     if not Path(result.pop("engine")).resolve().is_relative_to(repo.resolve()):
         raise RuntimeError(f"{name}: the child ran another checkout's engine")
     return result
