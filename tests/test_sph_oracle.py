@@ -128,9 +128,10 @@ def test_force_pass_reads_the_neighbours_the_density_pass_found(model):
     m = lattice_mass(ModelParameters())
     out = run_passes(x, v, T, F, m, 0.006, model=model)
     expected = brute_force_neighbors(out["x"], 0.006)
-    assert out["listed_count"].min() > 1
+    counts = out["listed_count"]
+    assert counts.min() > 1 and counts.max() < LIST_SLOTS
     for i in range(len(x)):
-        np.testing.assert_array_equal(out["listed"][i], expected[i])
+        np.testing.assert_array_equal(np.sort(out["listed"][i, :counts[i]]), expected[i])
 
 
 def test_passes_match_oracle_where_neighbourhoods_overflow_the_list():

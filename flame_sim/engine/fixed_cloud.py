@@ -15,7 +15,9 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
                     laplacian=0, clamp=True, solid=None, model="paper", Y=None, dt=1e-3):
     """One density pass and one force-and-integrate pass of `model` on sorted copies; dT/dt,
     dF/dt and dY/dt are read back from the integrated state over dt. Returns a dict of sorted
-    arrays (and 'order', so the caller can sort its own reference data)."""
+    arrays (and 'order', so the caller can sort its own reference data); 'listed' holds the
+    density pass's neighbour slots, of which the first 'listed_count' are used (below the
+    slot count)."""
     n = len(x)
     params = ModelParameters.for_model(model, particle_spacing_m=h / 2.0)
     c = coefficient_vector(params, mass)
@@ -54,5 +56,4 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),
                 dT=(f.T[:n] - T0) / dt, dF=(f.F[:n] - F0) / dt, dY=(f.Y[:n] - Y0) / dt,
                 flame_neighbors=f.flame_nbr[:n].copy(), count=f.nbr_count[:n].copy(),
-                listed=[np.sort(g.nbr[i, :g.nbr_len[i]]) for i in range(n)],
-                listed_count=g.nbr_len[:n].copy())
+                listed=g.nbr[:n].copy(), listed_count=g.nbr_len[:n].copy())

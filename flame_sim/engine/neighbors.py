@@ -22,6 +22,8 @@ carries [mask, ox, oy, oz, sx, sx*sy] from the sort to the scans.
 import numpy as np
 from numba import njit
 
+from .kernels import poly6
+
 # Bounds of the cell coordinates so that a hash never overflows; 2^40 cells of h.
 _CELL_LIMIT = 1 << 40
 _MAX_STRIDE = 1 << 10  # beyond a box this wide (in cells), keys wrap: correct, less local
@@ -203,6 +205,22 @@ def list_candidate(nbr, i, count, j, within):
     counts. Returns the count."""
     nbr[i, min(count, nbr.shape[1] - 1)] = j
     return count + (1 if within else 0)
+
+
+@njit(inline="always", cache=True)
+def poly6_row_listed(x, xi0, xi1, xi2, lo, hi, h2, c_poly6, nbr, i, listed):
+    """One cell row's share of sum_j W_poly6(r_ij) for particle i (the density pass's steps
+    without counts, both models), listing the neighbours as it goes: branch-free, since
+    W_poly6 vanishes at r = h. Returns (the row's sum, the new list count)."""
+    acc = 0.0
+    for j in range(lo, hi):
+        r0 = xi0 - x[j, 0]
+        r1 = xi1 - x[j, 1]
+        r2 = xi2 - x[j, 2]
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        acc += poly6(min(rr, h2), h2, c_poly6)
+        listed = list_candidate(nbr, i, listed, j, rr < h2)
+    return acc, listed
 
 
 @njit(inline="always", cache=True)

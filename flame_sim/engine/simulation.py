@@ -618,9 +618,9 @@ class Simulation:
         n = self.n
         f = self.fields
         m = f.solid[:n] == -1
-        return (f.x[:n][m].astype(np.float64), f.v[:n][m].astype(np.float64),
-                f.T[:n][m].astype(np.float64), f.F[:n][m].astype(np.float64),
-                f.rho[:n][m].astype(np.float64))
+        # the mask already copies: a float64 state is not copied twice
+        return tuple(a[:n][m].astype(np.float64, copy=False)
+                     for a in (f.x, f.v, f.T, f.F, f.rho))
 
     def solid_positions(self, name: str) -> np.ndarray:
         body = self._body(name)

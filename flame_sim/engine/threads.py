@@ -69,7 +69,7 @@ class ThreadChooser:
         self.cost = {k: None for k in self.options}  # s per particle-step, latest window
         self.best = self.options[-1]
         self.current = self.options[0]
-        self._window = self._new_window(self.current)
+        self._window = self._new_window()
         self.switches = 0
 
     @property
@@ -118,14 +118,14 @@ class ThreadChooser:
         if nxt != self.current:
             self.switches += 1
         self.current = nxt
-        self._window = self._new_window(nxt)
+        self._window = self._new_window()
 
     def _other(self, k):
         return next(o for o in self.options if o != k)
 
     @staticmethod
-    def _new_window(threads):
-        return {"threads": threads, "slices": 0, "wall": 0.0, "work": 0}
+    def _new_window():
+        return {"slices": 0, "wall": 0.0, "work": 0}
 
     def summary(self) -> dict:
         ns = {str(k): (None if v is None else v * 1e9) for k, v in self.cost.items()}

@@ -28,7 +28,8 @@ from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K
                       L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC,
                       M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import list_candidate, listed_neighbors, row_first_bucket, row_ranges
+from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
+                         row_first_bucket, row_ranges)
 from ..particles import GAS
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
@@ -178,14 +179,10 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             for piece in range(2):  # the second piece is empty unless the table wraps
                 lo = lo1 if piece == 0 else lo2
                 hi = hi1 if piece == 0 else hi2
-                if not counts:
-                    for j in range(lo, hi):
-                        r0 = xi0 - s.x[j, 0]
-                        r1 = xi1 - s.x[j, 1]
-                        r2 = xi2 - s.x[j, 2]
-                        rr = r0 * r0 + r1 * r1 + r2 * r2
-                        acc += poly6(min(rr, h2), h2, c_poly6)
-                        listed = list_candidate(nbr, i, listed, j, rr < h2)
+                if not counts:  # most steps: the branch-free sum
+                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6, nbr, i,
+                                                       listed)
+                    acc += row_sum
                     continue
                 for j in range(lo, hi):
                     r0 = xi0 - s.x[j, 0]

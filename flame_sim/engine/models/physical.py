@@ -40,7 +40,8 @@ from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N,
                       L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
                       M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
                       STATUS_NEED_CAPACITY, T_DT, T_NOW)
-from ..neighbors import list_candidate, listed_neighbors, row_first_bucket, row_ranges
+from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
+                         row_first_bucket, row_ranges)
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
@@ -60,7 +61,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     state equation (clamped at 0 by default, as in the paper model: the shell is built a
     spacing away from the gas, so the interface is slightly rarefied). Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
     solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
-    gas/solid neighbours only with `counts` (the steps whose resampling reads them). Lists each
+    gas/solid neighbours only with `counts` (the steps whose resampling reads them; without
+    them the sum is a branch-free loop, as in the paper model). Lists each
     scanned particle's neighbours for the force pass (neighbors.list_candidate). Returns max
     gas density. The
     outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
@@ -98,6 +100,11 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             for piece in range(2):  # the second piece is empty unless the table wraps
                 lo = lo1 if piece == 0 else lo2
                 hi = hi1 if piece == 0 else hi2
+                if not counts:  # most steps: the branch-free sum
+                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6, nbr, i,
+                                                       listed)
+                    acc += row_sum
+                    continue
                 for j in range(lo, hi):
                     r0 = xi0 - s.x[j, 0]
                     r1 = xi1 - s.x[j, 1]
@@ -107,8 +114,6 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                         continue
                     listed = list_candidate(nbr, i, listed, j, True)
                     acc += poly6(rr, h2, c_poly6)
-                    if not counts:
-                        continue
                     kj = s.solid[j]
                     if kj == GHOST:
                         continue
