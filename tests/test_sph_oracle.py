@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 import oracles
-from engine_helpers import QUIET, run_passes, scene
+from engine_helpers import QUIET, QUIET_PHYSICAL, run_passes, scene
 from flame_sim.engine.neighbors import LIST_SLOTS, brute_force_neighbors
 from flame_sim.engine.simulation import Simulation, lattice_mass
 from flame_sim.engine.model import ModelParameters
+from flame_sim.engine.particles import GAS, GHOST
 
 
 def _cloud(seed, n=300, spacing=0.003):
@@ -152,3 +153,29 @@ def test_passes_match_oracle_where_neighbourhoods_overflow_the_list():
                                rtol=1e-8, atol=1e-9)
     np.testing.assert_allclose(out["dT"], oracles.heat_rate(xs, rho, Ts, m, h, 3e-4, "mueller"),
                                rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("model", ["paper", "physical"])
+def test_the_steps_density_and_list_match_brute_force(model):
+    """The step's own density pass on the steps without counts (resampling off: every step),
+    which sums and lists without branches: the density of every gas particle is the oracle's
+    over the cloud the pass saw (ghost air included in the physical model), and its list is
+    the brute-force neighbour set."""
+    quiet = QUIET if model == "paper" else dict(QUIET_PHYSICAL, ghost_air_enabled=True)
+    sim = Simulation(scene(dict(quiet), gas_block={"center": [0, 0, 0], "size": [0.024] * 3},
+                           model=model))
+    n = sim.n
+    rng = np.random.default_rng(3)
+    sim.fields.x[:n] += rng.normal(0.0, 0.25 * sim.params.particle_spacing_m, (n, 3))
+    sim.step()
+    n = sim.n
+    xs = sim.sorted.x[:n]
+    gas = np.flatnonzero(sim.sorted.solid[:n] == GAS)
+    assert len(gas) > 100 and (model == "paper" or np.any(sim.sorted.solid[:n] == GHOST))
+    h = sim.params.support_radius_m
+    np.testing.assert_allclose(sim.fields.rho[gas], oracles.density(xs, sim.mass, h)[gas],
+                               rtol=1e-12)
+    expected = brute_force_neighbors(xs, h)
+    for i in gas:
+        listed = sim.grid.nbr[i, :sim.grid.nbr_len[i]]
+        np.testing.assert_array_equal(np.sort(listed), expected[i])
