@@ -411,10 +411,13 @@ def test_start_up_values_namespace_and_sigterm(tmp_path):
         acoustic = 0.2 * 0.006 / 20.0
         if diag["dt_limit"] == "acoustic":
             assert float(diag["dt_s"]) <= acoustic * 1.001
-        else:
-            assert diag["dt_limit"] in ("advective", "growth", "fuel", "heat", "viscous",
-                                        "force", "end_of_interval")
+        elif diag["dt_limit"] in ("advective", "fuel", "heat", "viscous", "force"):
             assert float(diag["dt_s"]) > acoustic  # the rarefied cloud: pressure does not act
+        else:
+            # 'growth' may follow an acoustic step (at most 1.25x of it), and the step that
+            # ends a frame is shortened while the limit before it is reported
+            assert diag["dt_limit"] in ("growth", "end_of_interval")
+            assert 0.0 < float(diag["dt_s"])
         assert stop(proc, signal.SIGTERM) == 0
         assert "shutting down" in (tmp_path / "term.log").read_text()
     finally:

@@ -77,8 +77,13 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
         got = two[key]
         assert got.shape == want.shape, key
         assert np.all(np.isfinite(got)), key
-        if key.endswith(("_order", "_sim_time")):
+        if key.endswith("_order"):
             assert np.array_equal(got, want), key
+        elif key.endswith("_sim_time"):
+            # the same steps; their dts, set by maxima that the builds round apart (a fresh
+            # compile and a cached one differ by an ulp), agree to rounding
+            assert got[1] == want[1], key
+            assert abs(got[0] - want[0]) <= 1e-12 * want[0], key
         else:
             scale = max(np.abs(want).max(), 1e-300)
             assert np.abs(got - want).max() <= 1e-9 * scale, key
