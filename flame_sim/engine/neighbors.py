@@ -201,8 +201,8 @@ def neighbors_by_scan(x, n, h, cell, bucket_start, layout, i, out):
 def list_candidate(nbr, i, count, j, within):
     """The density pass's scan met j: store it in i's next slot and count it when it lies
     within h. Branch-free (a candidate that is not a neighbour is overwritten by the next), so
-    the paper model's density sum keeps no data-dependent branch; past the last slot it only
-    counts. Returns the count."""
+    the density sum of poly6_row_listed keeps no data-dependent branch; past the last slot it
+    only counts. Returns the count."""
     nbr[i, min(count, nbr.shape[1] - 1)] = j
     return count + (1 if within else 0)
 

@@ -180,8 +180,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                 lo = lo1 if piece == 0 else lo2
                 hi = hi1 if piece == 0 else hi2
                 if not counts:  # most steps: the branch-free sum
-                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6, nbr, i,
-                                                       listed)
+                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6,
+                                                       nbr, i, listed)
                     acc += row_sum
                     continue
                 for j in range(lo, hi):

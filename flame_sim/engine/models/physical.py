@@ -59,13 +59,14 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                   flame_nbr, nbr_count, nbr, nbr_len):
     """rho_i = sum_j m W_poly6 over gas, solids and ghost air (j = i included), p_i by the
     state equation (clamped at 0 by default, as in the paper model: the shell is built a
-    spacing away from the gas, so the interface is slightly rarefied). Solids are full-density walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning
-    solids count their neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and
-    gas/solid neighbours only with `counts` (the steps whose resampling reads them; without
-    them the sum is a branch-free loop, as in the paper model). Lists each
+    spacing away from the gas, so the interface is slightly rarefied). Solids are full-density
+    walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning solids count their
+    neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and gas/solid
+    neighbours only with `counts` (the steps whose resampling reads them; without them the sum
+    is a branch-free loop, neighbors.poly6_row_listed, as in the paper model). Lists each
     scanned particle's neighbours for the force pass (neighbors.list_candidate). Returns max
-    gas density. The
-    outputs are plain arrays: numba 0.68 drops writes through namedtuple attributes in prange."""
+    gas density. The outputs are plain arrays: numba 0.68 drops writes through namedtuple
+    attributes in prange."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
@@ -101,8 +102,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
                 lo = lo1 if piece == 0 else lo2
                 hi = hi1 if piece == 0 else hi2
                 if not counts:  # most steps: the branch-free sum
-                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6, nbr, i,
-                                                       listed)
+                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6,
+                                                       nbr, i, listed)
                     acc += row_sum
                     continue
                 for j in range(lo, hi):
@@ -172,9 +173,9 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
     fuel and oxidiser (gas only); then per particle: Archimedes buoyancy, symplectic Euler,
     the reaction in closed form and the products' radiative loss. Ghost air and solids move
     with their velocity. The colour normals (and burning solids' visits) only with `normals`:
-    resampling reads them, every few steps. Returns (max |a|, the operators' largest diagonals (visc, heat,
-    fuel), released heat / (m c_p), heat from solids / m, fuel burnt / m, radiated heat /
-    (m c_p))."""
+    resampling reads them, every few steps. Returns (max |a|, the operators' largest
+    diagonals (visc, heat, fuel), released heat / (m c_p), heat from solids / m, fuel burnt /
+    m, radiated heat / (m c_p))."""
     h = c[K_H]
     h2 = h * h
     mass = c[K_MASS]
