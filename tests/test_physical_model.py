@@ -189,3 +189,48 @@ def test_the_sources_respect_the_particle_budget():
     assert abs(books["fuel_imbalance"]) < 1e-6 and abs(books["heat_imbalance"]) < 1e-6
     # the debt a source may hold while it waits is one particle per emission site
     assert sim.sources.owed.max() <= sim.mass * sim.sources.sites.max() + 1e-15
+
+
+def test_resampling_adds_no_particle_that_compresses_the_gas():
+    """The physical model's additions keep every gas particle, and each new one, at or below
+    ADDITION_DENSITY_CAP rho_0 (the densities the step began with, by brute force over the
+    sorted state and every accepted proposal): compressed gas is what makes the acoustic limit
+    bind (README, "Time step")."""
+    from flame_sim.engine import layout as lay
+    from flame_sim.engine.models.physical import ADDITION_DENSITY_CAP
+    from flame_sim.engine.particles import GAS
+    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
+    sim.advance(0.3)
+    c = sim.coeffs
+    h, m, c6, rho0 = c[lay.K_H], c[lay.K_MASS], c[lay.K_POLY6], c[lay.K_RHO0]
+    cap = ADDITION_DENSITY_CAP * rho0
+    checked = 0
+    worst_site = worst_gas = 0.0
+    while checked < 6:
+        injected = sim.ledger[lay.L_FUEL_INJECTED]
+        sim.step()
+        if not sim.counters[lay.C_PENDING]:
+            continue
+        # the sorted state holds the particles the step began with; the vapour it emitted
+        # is appended after them
+        emitted = int(round((sim.ledger[lay.L_FUEL_INJECTED] - injected) / m))
+        n, s, f = sim.n - emitted, sim.sorted, sim.fields
+        k = int(sim.counters[lay.C_PROPOSALS])
+        new = sim.pending.x[:k][sim.pending.accepted[:k] == 1]
+        if len(new) == 0:
+            continue
+        checked += 1
+
+        def share(a, b):
+            r2 = ((a[:, None, :] - b[None, :, :]) ** 2).sum(-1)
+            return np.where(r2 < h * h, m * c6 * (h * h - r2) ** 3, 0.0)
+
+        site = m * c6 * h ** 6 + share(new, s.x[:n]).sum(1)
+        gas = s.solid[:n] == GAS
+        added = share(s.x[:n][gas], new).sum(1)
+        after = f.rho[:n][gas] + added
+        worst_site = max(worst_site, site.max())
+        worst_gas = max(worst_gas, after[added > 0].max())  # gas the additions reach
+    assert worst_site <= cap * (1 + 1e-9)
+    assert worst_gas <= cap * (1 + 1e-9)
+    assert worst_gas > 0.8 * rho0  # the check saw real neighbourhoods

@@ -58,10 +58,11 @@ def test_acoustic_limit_only_while_pressure_acts():
     h = p.support_radius_m
     assert lay.DT_LIMITS[code] == "acoustic"
     assert dt == pytest.approx(p.cfl_number * h / (p.sound_speed_m_s + 0.5))
-    monitor[lay.M_RHO_MAX] = 0.7 * p.rest_density_kg_m3    # rarefied, clamped: no pressure
-    dt2, code2 = choose_dt(c, monitor, 1.0)
-    assert lay.DT_LIMITS[code2] in ("advective", "viscous", "heat", "fuel", "max_dt")
-    assert dt2 > dt
+    for rarefied in (0.7, 0.999):                           # clamped: no particle feels p
+        monitor[lay.M_RHO_MAX] = rarefied * p.rest_density_kg_m3
+        dt2, code2 = choose_dt(c, monitor, 1.0)
+        assert lay.DT_LIMITS[code2] in ("advective", "viscous", "heat", "fuel", "max_dt")
+        assert dt2 > dt
 
 
 def test_no_reaction_limit_and_growth_is_bounded():

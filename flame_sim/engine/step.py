@@ -18,17 +18,15 @@ from .neighbors import sort_by_cell
 
 # The last step's maxima lag one step behind: the step may grow by at most this factor.
 DT_GROWTH = 1.25
-# Pressure "acts" once the densest gas particle is this close to rho_0 (with the clamp, p > 0
-# needs rho > rho_0): below it no particle feels pressure and the acoustic limit is moot.
-PRESSURE_ACTIVE_FRACTION = 0.98
 
 
 @njit(cache=True)
 def choose_dt(c, monitor, remaining):
     """The largest dt that every limit allows, times dt_safety; returns (dt, limit code of
     layout.DT_LIMITS). Each limit is derived in README 'Time step':
-      acoustic   C h / (c + |v|max), only where pressure acts (the clamp zeroes it in a
-                 rarefied cloud; without the clamp it always acts);
+      acoustic   C h / (c + |v|max), only while pressure acts: on a step whose density pass
+                 (run before dt is chosen) found some gas compressed (rho >= rho_0: the clamp
+                 zeroes the pressure of the rest), or always without the clamp;
       advective  C h / |v|max otherwise: no particle crosses more than C h per step;
       force      0.25 sqrt(h / |a|max);
       viscous, heat, fuel  1 / max_i D_i, where D_i is the diagonal of the discrete operator
@@ -42,7 +40,8 @@ def choose_dt(c, monitor, remaining):
     h = c[K_H]
     limits = np.full(6, np.inf)
     vmax = monitor[M_VMAX]
-    pressure_acts = c[K_CLAMP] < 0.5 or monitor[M_RHO_MAX] >= PRESSURE_ACTIVE_FRACTION * c[K_RHO0]
+    # with the clamp only compressed gas (rho > rho_0) feels pressure
+    pressure_acts = c[K_CLAMP] < 0.5 or monitor[M_RHO_MAX] >= c[K_RHO0]
     if pressure_acts:
         limits[0] = c[K_CFL] * h / (c[K_SOUND] + vmax)
     elif vmax > 0.0:

@@ -435,18 +435,19 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
                                             c[K_CP], False):
                 return STATUS_NEED_CAPACITY
         n = counters[C_N]
-        dt, code = choose_dt(c, monitor, remaining)
         resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
         rho_max, vmax = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho,
                                      f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
+        # dt after the density pass: the acoustic limit sees this step's compression
+        monitor[M_RHO_MAX] = rho_max
+        dt, code = choose_dt(c, monitor, remaining)
         (amax, dvisc, dheat, dfuel, released, heat_solids,
          fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
                                              g.nbr, g.nbr_len, resample)
         ledger[L_HEAT_RELEASED] += mass * c[K_CP] * released
         ledger[L_HEAT_FROM_SOLIDS] += mass * c[K_CP] * heat_solids
         ledger[L_FUEL_FROM_SOLIDS] += mass * fuel_solids
-        monitor[M_RHO_MAX] = rho_max
         monitor[M_TMAX] = max_gas_temperature(f, n)
         monitor[M_AMAX] = amax
         monitor[M_DIAG_VISC] = dvisc
