@@ -111,11 +111,15 @@ def _clusters(x, link):
 def test_two_flames_merge_into_one():
     sim = Simulation(load_scene("merge", {"model": "paper"}))
     link = sim.params.support_radius_m
-    sim.advance(0.04)
-    x, _, _ = sim.flame_particles()
+    # as soon as both wicks burn (the step, and so the ignition's pace, is adaptive):
     # two separate flames, one over each wick, hardly anything burning in the gap
+    while True:
+        sim.advance(0.01)
+        x, _, _ = sim.flame_particles()
+        if (x[:, 0] < -0.005).sum() > 5 and (x[:, 0] > 0.005).sum() > 5:
+            break
+        assert sim.time < 0.2, "the wicks did not both light within 0.2 s"
     assert _clusters(x, link) == 2
-    assert (x[:, 0] < -0.005).sum() > 5 and (x[:, 0] > 0.005).sum() > 5
     assert (np.abs(x[:, 0]) < 0.004).mean() < 0.05
     merged = []
     while sim.time < 1.0 - 1e-9:

@@ -17,8 +17,6 @@ from .particles import GAS, GHOST
 # A proposal closer than this fraction of the spacing to a particle or an earlier proposal is
 # a near-duplicate and is dropped.
 DEDUPE_FRACTION = 0.6
-# propose_additions' kernel argument when additions may compress (the paper model).
-NO_DENSITY_CAP = (0.0, 0.0, np.inf)
 _FALLBACK_DIRS = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
                            [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -63,62 +61,17 @@ def _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
 
 
 @njit(cache=True)
-def _would_compress(s, density, bucket_start, layout, c0, c1, c2, kernel):
-    """Would a new gas particle at (c0, c1, c2) be denser than the cap, or push a gas
-    neighbour above it? If not, its share m W_poly6 is added to its neighbours' `density`, so
-    that later proposals see it. The physical model's pressure (clamped at 0) acts only on
-    compressed gas, and then the acoustic limit sets the step (step.choose_dt): without this
-    check the additions caused almost every compression of the candle (README, "Time step")."""
-    h, m_poly6, max_density = kernel
-    h2 = h * h
-    inv_h = 1.0 / h
-    k0 = np.int64(np.floor(c0 * inv_h))
-    k1 = np.int64(np.floor(c1 * inv_h))
-    k2 = np.int64(np.floor(c2 * inv_h))
-    mask = layout[0]
-    for commit in range(2):  # 0: check every neighbour, 1: add the share
-        site = m_poly6 * h2 * h2 * h2
-        for row in range(9):
-            first = row_first_bucket(k0, k1, k2, row, layout)
-            lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
-            len1 = hi1 - lo1
-            for t in range(len1 + hi2 - lo2):
-                j = range_index(t, lo1, len1, lo2)
-                e0 = s.x[j, 0] - c0
-                e1 = s.x[j, 1] - c1
-                e2 = s.x[j, 2] - c2
-                q = h2 - (e0 * e0 + e1 * e1 + e2 * e2)
-                if q <= 0.0:
-                    continue
-                w = m_poly6 * q * q * q
-                site += w
-                if s.solid[j] != GAS:
-                    continue
-                if commit == 1:
-                    density[j] += w
-                elif density[j] + w > max_density:
-                    return True
-        if commit == 0 and site > max_density:
-            return True
-    return False
-
-
-@njit(cache=True)
 def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbors, t_ignite,
-                      f_min, step, pending, kernel=NO_DENSITY_CAP):
+                      f_min, step, pending):
     """5.2.1: around each flame particle (solids included) with fewer than N_min gas or solid
     neighbours, one new particle one diameter out along the outward normal: x_i - d n_i/|n_i|,
     with v_i. A proposal near an existing particle or an earlier proposal is dropped. A flame
     particle with no neighbour has no normal: it gets a fixed direction, cycling per step.
-    `f` is the state after the step, `s` (with the grid) the sorted state the step read.
-    With `kernel` = (h, m c_poly6, max density) (the physical model) a proposal is also dropped
-    when it would compress the gas (_would_compress)."""
+    `f` is the state after the step, `s` (with the grid) the sorted state the step read."""
     dedupe = DEDUPE_FRACTION * spacing
     dedupe2 = dedupe * dedupe
     cap = pending.x.shape[0]
     count = 0
-    capped = kernel[2] < np.inf
-    density = f.rho[:n].copy() if capped else f.rho[:0]
     for i in range(n):
         if count >= cap:
             break
@@ -142,17 +95,14 @@ def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbor
         c0 = f.x[i, 0] + spacing * d0
         c1 = f.x[i, 1] + spacing * d1
         c2 = f.x[i, 2] + spacing * d2
-        if _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
-            continue
-        if capped and _would_compress(s, density, bucket_start, layout, c0, c1, c2, kernel):
-            continue
-        pending.x[count, 0] = c0
-        pending.x[count, 1] = c1
-        pending.x[count, 2] = c2
-        pending.v[count, 0] = f.v[i, 0]
-        pending.v[count, 1] = f.v[i, 1]
-        pending.v[count, 2] = f.v[i, 2]
-        count += 1
+        if not _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
+            pending.x[count, 0] = c0
+            pending.x[count, 1] = c1
+            pending.x[count, 2] = c2
+            pending.v[count, 0] = f.v[i, 0]
+            pending.v[count, 1] = f.v[i, 1]
+            pending.v[count, 2] = f.v[i, 2]
+            count += 1
     _drop_mutual_duplicates(pending, count, dedupe)
     return count
 

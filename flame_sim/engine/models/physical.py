@@ -52,11 +52,6 @@ from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_coun
 
 # Resampling spares gas holding more fuel than this (it still burns where it meets air).
 KEEP_FUEL_ABOVE = 1e-3
-# Resampling adds no particle that would bring a gas particle above this fraction of rho_0
-# (resampling._would_compress): the check reads the densities the step began with, and the
-# gas moves about 0.2 h in a step. Measured on the candle at 1.45 mm, share of the steps right
-# after a resampling with compressed gas: 82 % with no check, 59 % at 1.0, 41 % at 0.95.
-ADDITION_DENSITY_CAP = 0.95
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -427,8 +422,7 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
             resampling.mark_deletions(f, n, KEEP_FUEL_ABOVE, c[K_TIGNITE])
             counters[C_PROPOSALS] = resampling.propose_additions(
                 f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
-                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending,
-                (c[K_H], c[K_MASS] * c[K_POLY6], ADDITION_DENSITY_CAP * c[K_RHO0]))
+                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
             counters[C_PENDING] = 1
         elif c[K_RESAMPLE] <= 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
             counters[C_GHOST_PENDING] = 1  # no resampling: the air shell is still renewed
