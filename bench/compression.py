@@ -1,8 +1,10 @@
 """Where the acoustic limit comes from (README, "Time step"): on the physical candle, the share
 of steps that begin with some gas compressed (rho >= rho_0, the only gas the clamped pressure
-pushes, and so the steps the acoustic limit sets), by the step's place in the resampling cycle,
-with the resampling's additions as shipped and switched off (min_neighbors 1: no flame
-particle has fewer), and the limits that set the steps.
+pushes, and so the steps the acoustic limit sets), by the step's place in the resampling cycle
+(the step that applies a resampling first), with the resampling's additions as shipped, with
+the paper's additions and step-count cadence (the physical model before additions_on_lattice
+and resample_travel_h), and switched off (min_neighbors 1: no flame particle has fewer); and
+the limits that set the steps.
 
     .venv/bin/python bench/compression.py [--out bench/results] [--steps 500] [--spacing 0.00145]
 
@@ -25,7 +27,10 @@ from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.particles import GAS  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
 
-VARIANTS = {"additions as shipped": {}, "additions off (min_neighbors 1)": {"min_neighbors": 1}}
+VARIANTS = {"additions as shipped": {},
+            "the paper's additions, every 5 steps": {"additions_on_lattice": False,
+                                                     "resample_travel_h": 0.0},
+            "additions off (min_neighbors 1)": {"min_neighbors": 1}}
 WARM_S = 1.0
 
 
@@ -39,16 +44,28 @@ def measure(spacing, steps, overrides):
     seen = collections.Counter()
     limits = collections.Counter()
     t0 = sim.time
-    for _ in range(steps):
+    # the step after one that ended with a resampling applies it: phase 1
+    phase = 0 if sim.counters[lay.C_SINCE_RESAMPLE] == 0 else None
+    taken = 0
+    while taken < steps:
         sim.step()
+        taken += 1
+        due = sim.counters[lay.C_SINCE_RESAMPLE] == 0
+        if phase is None:  # not yet in step with the cycle
+            if due:
+                phase, t0 = 0, sim.time
+            taken -= 1
+            continue
+        phase += 1
         # the step just taken read these densities (its density pass, before dt was chosen)
         n = sim.n
         gas = sim.fields.solid[:n] == GAS
-        phase = int(sim.counters[lay.C_STEPS]) % interval  # 1: the step after a resampling
         seen[phase] += 1
         if gas.any() and sim.fields.rho[:n][gas].max() >= rho0:
             compressed[phase] += 1
         limits[sim.statistics()["dt_limit"]] += 1
+        if due:
+            phase = 0
     per_s = steps / (sim.time - t0)
     return interval, compressed, seen, limits, per_s
 
@@ -65,12 +82,12 @@ def main(argv=None) -> int:
              f"load average at start {os.getloadavg()[0]:.2f}"]
     for name, over in VARIANTS.items():
         interval, compressed, seen, limits, per_s = measure(a.spacing, a.steps, over)
-        by_phase = ", ".join(f"{100 * compressed[k] / max(seen[k], 1):.0f} %"
-                             for k in [(j + 1) % interval for j in range(interval)])
+        by_phase = ", ".join(f"{100 * compressed[k] / seen[k]:.0f} % of {seen[k]}"
+                             for k in range(1, interval + 1) if seen[k])
         total = 100 * sum(compressed.values()) / a.steps
         lims = ", ".join(f"{k} {100 * v / a.steps:.0f} %" for k, v in limits.most_common())
         lines.append(f"  {name}: steps with compressed gas {total:.0f} %; by place in the "
-                     f"resampling cycle (1st step after a resampling first) {by_phase}; "
+                     f"resampling cycle (the step applying a resampling first) {by_phase}; "
                      f"{per_s:.0f} steps per simulated second; limits: {lims}")
     text = "\n".join(lines) + "\n"
     print(text)

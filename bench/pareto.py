@@ -8,7 +8,7 @@ this engine, run here otherwise): the paper model's methods against the paper mo
 converged flame, the physical model's against its own. One chart per family: a curve per method across resolutions,
 real time (cost 1) marked, the default highlighted, the Pareto front of all points drawn.
 
-Full run: about 20-30 minutes on one core (14 methods x 3 spacings x 3 families, plus the
+Full run: about 20-30 minutes on one core (15 methods x 3 spacings x 3 families, plus the
 convergence ladders if their results are not current; --family splits it); --quick: the candle
 at 3 and 2.6 mm, three methods, a short window (seconds after compilation).
 
@@ -54,6 +54,9 @@ METHODS = {
     "physical, sound speed x0.5": {"model": "physical", "sound_speed_m_s": Scaled(0.5)},
     # the step before b01f092 bound at about this (the acoustic limit on every step)
     "physical, dt <= 0.4 ms": {"model": "physical", "max_dt_s": 0.0004},
+    # the physical model before additions_on_lattice and resample_travel_h (engine 00b0a4b)
+    "physical, paper's additions": {"model": "physical", "additions_on_lattice": False,
+                                    "resample_travel_h": 0.0},
     "brookshaw Laplacian": {"laplacian": "brookshaw"},
     "no pressure clamp": {"clamp_negative_pressure": False},
     "sound speed x0.5": {"sound_speed_m_s": Scaled(0.5)},

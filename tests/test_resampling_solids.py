@@ -2,9 +2,10 @@
 import numpy as np
 import pytest
 
-from engine_helpers import QUIET, scene
+from engine_helpers import QUIET, QUIET_PHYSICAL, scene
 from flame_sim.engine.model import ParameterError
 from flame_sim.engine.layout import C_N
+from flame_sim.engine.particles import GHOST
 from flame_sim.engine.simulation import Simulation
 
 FLAME_BLOCK = {"center": [0, 0, 0], "size": [0.015, 0.015, 0.015], "temperature_k": 1200.0,
@@ -138,3 +139,33 @@ def test_bad_wind_and_parameters_are_refused_and_change_nothing():
     assert sim.params == before
     sim.set_parameters(buoyancy_k_buo=0.01)
     assert sim.params.buoyancy_k_buo == 0.01
+
+
+def _physical_flame_block(on_lattice):
+    params = dict(QUIET_PHYSICAL, resampling_enabled=True, resample_interval_steps=1,
+                  fixed_dt_s=1e-5, ghost_air_enabled=True, additions_on_lattice=on_lattice)
+    return Simulation(scene(params, gas_block=FLAME_BLOCK, model="physical"))
+
+
+@pytest.mark.parametrize("on_lattice", [True, False])
+def test_physical_additions_on_the_air_lattice_keep_a_spacing_from_the_gas(on_lattice):
+    """additions_on_lattice: each new particle takes a free site of the ghost-air lattice, a
+    spacing or more from every gas and solid particle, so it adds no compression; the paper's
+    rule (off) puts some closer, which is what compressed the physical model's gas."""
+    sim = _physical_flame_block(on_lattice)
+    n0 = sim.n - sim.n_ghosts
+    sim.advance(2e-5)  # step 1 collects, step 2 applies
+    f, n, d = sim.fields, sim.n, sim.params.particle_spacing_m
+    material = f.solid[:n] != GHOST
+    new = material & (f.T[:n] == 300.0) & (f.F[:n] == 0.0)
+    assert new.sum() == material.sum() - n0 > 0
+    x = f.x[:n][material]
+    dist = np.sqrt(((f.x[:n][new][:, None] - x[None]) ** 2).sum(-1))
+    dist[dist == 0] = np.inf
+    on_sites = np.abs(f.x[:n][new] / d - np.round(f.x[:n][new] / d)).max() < 1e-6
+    if on_lattice:
+        assert on_sites
+        assert dist.min() > 0.99 * d
+    else:
+        assert not on_sites
+        assert dist.min() < 0.95 * d

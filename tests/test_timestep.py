@@ -88,3 +88,29 @@ def test_adaptive_step_keeps_diffusion_bounded_on_a_disordered_cloud():
     T = sim.fields.T[:sim.n]
     assert sim.statistics()["dt_limit"] in ("heat", "growth", "end_of_interval")
     assert T.min() >= 300.0 - 1e-6 and T.max() <= 1500.0 + 1e-6  # maximum principle held
+
+
+def test_resampling_comes_sooner_when_the_gas_travels_far():
+    """step.resampling_due: every N steps, and once the fastest gas may have moved
+    resample_travel_h support radii (the ghost shell's thickness) since the last resampling."""
+    from flame_sim.engine.step import count_resampling_cycle, resampling_due
+
+    def cycle(travel_h, speed_times_dt):
+        p = ModelParameters.for_model("physical", particle_spacing_m=0.003,
+                                      resample_interval_steps=5, resample_travel_h=travel_h)
+        c = coefficient_vector(p, lattice_mass(p))
+        counters = np.zeros(lay.C_COUNT, np.int64)
+        monitor = np.zeros(lay.M_COUNT)
+        dt = 1e-3
+        monitor[lay.M_VMAX] = speed_times_dt * p.support_radius_m / dt
+        monitor[lay.T_DT] = dt
+        due = []
+        for _ in range(10):
+            due.append(resampling_due(c, counters, monitor))
+            count_resampling_cycle(counters, monitor, due[-1], dt)
+        return [k + 1 for k, d in enumerate(due) if d]
+
+    assert cycle(0.0, 0.6) == [5, 10]          # the paper's rule: every 5th step
+    assert cycle(1.0, 0.1) == [5, 10]          # slow gas: the step count rules
+    assert cycle(1.0, 0.6) == [2, 4, 6, 8, 10]  # 0.6 h a step: due once 1.2 h >= h
+    assert cycle(1.0, 1.5) == list(range(1, 11))

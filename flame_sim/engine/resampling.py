@@ -11,7 +11,7 @@ import numpy as np
 from numba import njit
 
 from .combustion import is_flame
-from .neighbors import cell_hash, range_index, row_first_bucket, row_ranges, sort_by_cell
+from .neighbors import cell_hash, cell_of, range_index, row_first_bucket, row_ranges, sort_by_cell
 from .particles import GAS, GHOST
 
 # A proposal closer than this fraction of the spacing to a particle or an earlier proposal is
@@ -40,24 +40,63 @@ def mark_deletions(f, n, keep_fuel_above, t_ignite):
 
 
 @njit(cache=True)
-def _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
-    """Is a gas or solid particle of the sorted state within the dedupe distance of (c0, c1,
-    c2)? Scans the neighbourhood of particle i (the candidate lies within h of it)."""
+def _material_near(x, solid, cx, cy, cz, bucket_start, layout, c0, c1, c2, r2):
+    """Is a gas or solid particle (positions x, in the grid's sorted order) closer than
+    sqrt(r2) to (c0, c1, c2)? Scans the 27 cells of the grid around cell (cx, cy, cz)."""
     mask = layout[0]
     for row in range(9):
-        first = row_first_bucket(cell[i, 0], cell[i, 1], cell[i, 2], row, layout)
+        first = row_first_bucket(cx, cy, cz, row, layout)
         lo1, hi1, lo2, hi2 = row_ranges(first, mask, bucket_start)
         len1 = hi1 - lo1
         for t in range(len1 + hi2 - lo2):
             j = range_index(t, lo1, len1, lo2)
-            if s.solid[j] == GHOST:
+            if solid[j] == GHOST:
                 continue
-            e0 = s.x[j, 0] - c0
-            e1 = s.x[j, 1] - c1
-            e2 = s.x[j, 2] - c2
-            if e0 * e0 + e1 * e1 + e2 * e2 < dedupe2:
+            e0 = x[j, 0] - c0
+            e1 = x[j, 1] - c1
+            e2 = x[j, 2] - c2
+            if e0 * e0 + e1 * e1 + e2 * e2 < r2:
                 return True
     return False
+
+
+@njit(inline="always", cache=True)
+def _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
+    """5.2.1: a flame particle (solids included, ghost air never) with fewer than N_min gas or
+    solid neighbours gets an addition."""
+    if f.solid[i] == GHOST or f.nbr_count[i] >= min_neighbors:
+        return False
+    return is_flame(f.T[i], f.F[i], t_ignite, f_min)
+
+
+@njit(inline="always", cache=True)
+def _record(pending, count, c0, c1, c2, f, i):
+    """A proposal at (c0, c1, c2) with the velocity of flame particle i."""
+    pending.x[count, 0] = c0
+    pending.x[count, 1] = c1
+    pending.x[count, 2] = c2
+    for k in range(3):
+        pending.v[count, k] = f.v[i, k]
+
+
+@njit(inline="always", cache=True)
+def _point_outward(f, i, spacing, step):
+    """5.2.1: x_i - d n_i / |n_i|; a particle with no normal (no neighbour) gets a fixed
+    direction, cycling per step."""
+    n0 = f.normal[i, 0]
+    n1 = f.normal[i, 1]
+    n2 = f.normal[i, 2]
+    norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    if norm > 1e-12 and math.isfinite(norm):
+        d0 = -n0 / norm
+        d1 = -n1 / norm
+        d2 = -n2 / norm
+    else:
+        k = (i + step) % 6
+        d0 = _FALLBACK_DIRS[k, 0]
+        d1 = _FALLBACK_DIRS[k, 1]
+        d2 = _FALLBACK_DIRS[k, 2]
+    return f.x[i, 0] + spacing * d0, f.x[i, 1] + spacing * d1, f.x[i, 2] + spacing * d2
 
 
 @njit(cache=True)
@@ -75,35 +114,77 @@ def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbor
     for i in range(n):
         if count >= cap:
             break
-        if f.solid[i] == GHOST or f.nbr_count[i] >= min_neighbors:
+        if not _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
             continue
-        if not is_flame(f.T[i], f.F[i], t_ignite, f_min):
-            continue
-        n0 = f.normal[i, 0]
-        n1 = f.normal[i, 1]
-        n2 = f.normal[i, 2]
-        norm = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-        if norm > 1e-12 and math.isfinite(norm):
-            d0 = -n0 / norm
-            d1 = -n1 / norm
-            d2 = -n2 / norm
-        else:
-            k = (i + step) % 6
-            d0 = _FALLBACK_DIRS[k, 0]
-            d1 = _FALLBACK_DIRS[k, 1]
-            d2 = _FALLBACK_DIRS[k, 2]
-        c0 = f.x[i, 0] + spacing * d0
-        c1 = f.x[i, 1] + spacing * d1
-        c2 = f.x[i, 2] + spacing * d2
-        if not _near_existing(s, n, cell, bucket_start, layout, i, c0, c1, c2, dedupe2):
-            pending.x[count, 0] = c0
-            pending.x[count, 1] = c1
-            pending.x[count, 2] = c2
-            pending.v[count, 0] = f.v[i, 0]
-            pending.v[count, 1] = f.v[i, 1]
-            pending.v[count, 2] = f.v[i, 2]
+        c0, c1, c2 = _point_outward(f, i, spacing, step)
+        # the sorted state the step read, around particle i (the candidate is within h)
+        if not _material_near(s.x, s.solid, cell[i, 0], cell[i, 1], cell[i, 2], bucket_start,
+                              layout, c0, c1, c2, dedupe2):
+            _record(pending, count, c0, c1, c2, f, i)
             count += 1
     _drop_mutual_duplicates(pending, count, dedupe)
+    return count
+
+
+@njit(cache=True)
+def propose_additions_on_lattice(f, s, n, bucket_start, layout, spacing, h, block_fraction,
+                                 min_neighbors, t_ignite, f_min, step, pending):
+    """The paper's additions (5.2.1, as propose_additions: around each flame particle with
+    fewer than N_min neighbours, one diameter out along the outward normal), each moved to the
+    nearest free site of the ghost-air lattice (spacing d; ghost_air.py) around that point: a
+    site with no gas or solid particle within block_fraction d, the rule by which the shell
+    puts a ghost there. The new gas particle so takes the place of a ghost of ambient air and
+    adds no mass to any neighbourhood beyond what the air already gave it: the paper's
+    off-lattice additions, as close as 0.6 d to existing gas, left the gas compressed after
+    most resamplings (bench/compression.py) and so held the step to the acoustic limit."""
+    block2 = (block_fraction * spacing) ** 2
+    inv_d = 1.0 / spacing
+    inv_h = 1.0 / h
+    cap = pending.x.shape[0]
+    point_cell = np.empty(3, np.int64)
+    site = np.empty(3)
+    dist2 = np.empty(8)
+    count = 0
+    for i in range(n):
+        if count >= cap:
+            break
+        if not _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
+            continue
+        p0, p1, p2 = _point_outward(f, i, spacing, step)
+        b0 = np.floor(p0 * inv_d)
+        b1 = np.floor(p1 * inv_d)
+        b2 = np.floor(p2 * inv_d)
+        for corner in range(8):  # the lattice cell's corners around the point
+            e0 = (b0 + (corner & 1)) * spacing - p0
+            e1 = (b1 + ((corner >> 1) & 1)) * spacing - p1
+            e2 = (b2 + (corner >> 2)) * spacing - p2
+            dist2[corner] = e0 * e0 + e1 * e1 + e2 * e2
+        for _ in range(8):  # nearest first
+            best = 0
+            for corner in range(1, 8):
+                if dist2[corner] < dist2[best]:
+                    best = corner
+            if dist2[best] == np.inf:
+                break
+            dist2[best] = np.inf
+            c0 = (b0 + (best & 1)) * spacing
+            c1 = (b1 + ((best >> 1) & 1)) * spacing
+            c2 = (b2 + (best >> 2)) * spacing
+            site[0] = c0
+            site[1] = c1
+            site[2] = c2
+            cell_of(site, inv_h, point_cell)
+            # where the step left the particles (f is in the grid's sorted order): one that
+            # moved into reach from beyond the 27 cells (a step moves at most C h) is missed,
+            # rarely, at the cost of one slightly compressed addition
+            if _material_near(f.x, f.solid, point_cell[0], point_cell[1], point_cell[2],
+                              bucket_start, layout, c0, c1, c2, block2):
+                continue
+            _record(pending, count, c0, c1, c2, f, i)
+            count += 1
+            break
+    # two flame particles may pick the same site; distinct sites are a spacing apart
+    _drop_mutual_duplicates(pending, count, 0.5 * spacing)
     return count
 
 

@@ -82,6 +82,8 @@ _COEFFICIENT_FIELDS = {
     lay.K_KPT: "heat_production_k_pt",
     lay.K_NMIN: "min_neighbors",
     lay.K_INTERVAL: "resample_interval_steps",
+    lay.K_TRAVEL: "resample_travel_h",
+    lay.K_ADD_ON_LATTICE: "additions_on_lattice",
     lay.K_RESAMPLE: "resampling_enabled",
     lay.K_TAU: "wind_relaxation_time_s",
     lay.K_CFL: "cfl_number",

@@ -10,10 +10,11 @@ from numba import njit
 
 from . import resampling
 from .layout import (C_ADDED, C_BUDGET_HITS, C_DELETED, C_N, C_PENDING, C_PROPOSALS,
-                     C_REFUSED, K_CFL, K_CLAMP, K_DTFIXED, K_DTMAX, K_H, K_KF, K_KH,
-                     K_LATTICE_HEAT, K_LATTICE_VISC, K_LIMIT, K_MU, K_RHO0, K_SAFETY, K_SOUND,
-                     K_TAMB, L_FUEL_DELETED, L_HEAT_DELETED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
-                     M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, T_DT)
+                     C_REFUSED, C_SINCE_RESAMPLE, K_CFL, K_CLAMP, K_DTFIXED, K_DTMAX, K_H,
+                     K_INTERVAL, K_KF, K_KH, K_LATTICE_HEAT, K_LATTICE_VISC, K_LIMIT, K_MU, K_RHO0,
+                     K_SAFETY, K_SOUND, K_TAMB, K_TRAVEL, L_FUEL_DELETED, L_HEAT_DELETED,
+                     M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX, M_TMAX,
+                     M_TRAVEL, M_VMAX, T_DT)
 from .neighbors import sort_by_cell
 
 # The last step's maxima lag one step behind: the step may grow by at most this factor.
@@ -82,6 +83,33 @@ def choose_dt(c, monitor, remaining):
         dt = 0.5 * remaining
         code = 8
     return dt, code
+
+
+@njit(cache=True)
+def resampling_due(c, counters, monitor):
+    """Does the step about to run end with a resampling (physical model)? Every N steps (paper
+    5.2), and sooner once the fastest gas may have moved resample_travel_h support radii
+    since the last one, this step included (predicted from the last step's |v|max dt): the
+    ghost-air shell is rebuilt with each resampling and is h thick, so gas that moved farther
+    would have left its air behind, and the additions (one spacing out per resampling) would
+    lag a flame that grows faster. With the steps of the advective limit (C h a step) this
+    resamples about every other step; with short steps the N-step rule rules."""
+    if counters[C_SINCE_RESAMPLE] + 1 >= int(c[K_INTERVAL]):
+        return True
+    reach = c[K_TRAVEL] * c[K_H]
+    return reach > 0.0 and monitor[M_TRAVEL] + monitor[M_VMAX] * monitor[T_DT] >= reach
+
+
+@njit(cache=True)
+def count_resampling_cycle(counters, monitor, due, dt):
+    """Books the step just taken for resampling_due: a resampling (or, with resampling off,
+    the air shell's renewal) ends the cycle."""
+    if due:
+        counters[C_SINCE_RESAMPLE] = 0
+        monitor[M_TRAVEL] = 0.0
+    else:
+        counters[C_SINCE_RESAMPLE] += 1
+        monitor[M_TRAVEL] += monitor[M_VMAX] * dt
 
 
 @njit(cache=True)

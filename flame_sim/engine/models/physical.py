@@ -28,11 +28,11 @@ from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiaba
                           is_flame, laplacian_weight, radiative_cooling, symmetric_pair_volume,
                           wind_relaxation_factor)
 from ..emission import emit_fuel_vapour
-from ..ghost_air import regenerate_ghosts
+from ..ghost_air import BLOCK_FRACTION, regenerate_ghosts
 from ..kernels import grad_poly6_factor, poly6
 from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N, C_PENDING,
-                      C_PROPOSALS, C_STEPS, K_BURN, K_CLAMP, K_CP, K_FMIN, K_GHOSTS,
-                      K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H, K_HEAT_PER_FUEL, K_INTERVAL,
+                      C_PROPOSALS, C_STEPS, K_ADD_ON_LATTICE, K_BURN, K_CLAMP, K_CP, K_FMIN,
+                      K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H, K_HEAT_PER_FUEL,
                       K_KF, K_KH, K_LAPL_VISC, K_LAPLACIAN, K_LIMIT, K_MASS, K_MU, K_NMIN,
                       K_POLY6, K_RADIATION, K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS,
                       K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE, K_WX, K_WY, K_WZ,
@@ -44,8 +44,8 @@ from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
                          row_first_bucket, row_ranges)
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
-from ..step import (apply_pending_resampling, choose_dt, max_gas_temperature,
-                    sort_and_gather)
+from ..step import (apply_pending_resampling, choose_dt, count_resampling_cycle,
+                    max_gas_temperature, resampling_due, sort_and_gather)
 from ..threads import PARALLEL
 from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_counter,
                     claim_chunk, max_speed, pass_chunks, pass_threads, reduce_chunks)
@@ -381,7 +381,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
                 return STATUS_NEED_CAPACITY
         counters[C_GHOST_PENDING] = 0
         n = counters[C_N]
-        resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
+        due = resampling_due(c, counters, monitor)
+        resample = c[K_RESAMPLE] > 0.5 and due
         layout = sort_and_gather(f, s, g, n, c[K_H])
         rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho, f.vol,
                                f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
@@ -413,6 +414,7 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         monitor[M_VMAX] = max_speed(f, n)
         monitor[T_NOW] += dt
         monitor[T_DT] = dt
+        count_resampling_cycle(counters, monitor, due, dt)
         if code != 8:
             counters[C_DT_LIMIT] = code
         counters[C_STEPS] += 1
@@ -420,10 +422,15 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
             return STATUS_NEED_CAPACITY  # the step is whole: grow, then go on
         if resample:
             resampling.mark_deletions(f, n, KEEP_FUEL_ABOVE, c[K_TIGNITE])
-            counters[C_PROPOSALS] = resampling.propose_additions(
-                f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
-                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+            if c[K_ADD_ON_LATTICE] > 0.5:
+                counters[C_PROPOSALS] = resampling.propose_additions_on_lattice(
+                    f, s, n, g.bucket_start, layout, c[K_SPACING], c[K_H], BLOCK_FRACTION,
+                    int(c[K_NMIN]), c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+            else:
+                counters[C_PROPOSALS] = resampling.propose_additions(
+                    f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
+                    c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
             counters[C_PENDING] = 1
-        elif c[K_RESAMPLE] <= 0.5 and counters[C_STEPS] % int(c[K_INTERVAL]) == 0:
+        elif due:
             counters[C_GHOST_PENDING] = 1  # no resampling: the air shell is still renewed
     return STATUS_MAX_STEPS
