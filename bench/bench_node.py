@@ -253,29 +253,39 @@ def bench_node(duration, domain, rate_hz=30.0, extra=()):
     }
 
 
+# (model, variant, parameter overrides as the node and the YAML spell them)
+PAPER_RESOLUTION_VARIANTS = (
+    ("paper", "default", {}),
+    ("physical", "default", {}),
+    ("physical", "additions on the air lattice",
+     {"additions_on_lattice": "true", "resample_travel_h": "1.0"}),
+)
+
+
 def bench_paper_resolution(duration, domain, spacing=0.00145):
     """Issue 9's case: the candle at the paper's resolution (1.45 mm, about 2,800 particles),
     each model, the node publishing at 30 Hz and recording MCAP, with its cameras and probes
     (the default) and without them; the achieved real-time factor (1 requested: it is the most
     the node can give), beside the engine alone (`flame-sim run`, no node) just before."""
     rows = []
-    for model in ("paper", "physical"):
-        headless = headless_rtf(duration / 2, model, spacing)
+    for model, variant, over in PAPER_RESOLUTION_VARIANTS:
+        headless = headless_rtf(duration / 2, model, spacing, over)
         for sensors in (True, False):
             with tempfile.TemporaryDirectory() as tmp:
                 mcap = Path(tmp) / "candle.mcap"
                 r = bench_node(duration, domain, extra=(
                     f"model:={model}", f"particle_spacing_m:={spacing}", f"mcap_path:={mcap}",
-                    f"sensors_enabled:={'true' if sensors else 'false'}"))["rtf"]
-                r.update({"model": model, "particle_spacing_m": spacing, "sensors": sensors,
-                          "headless_rtf": headless,
+                    f"sensors_enabled:={'true' if sensors else 'false'}",
+                    *[f"{k}:={v}" for k, v in over.items()]))["rtf"]
+                r.update({"model": model, "variant": variant, "particle_spacing_m": spacing,
+                          "sensors": sensors, "headless_rtf": headless,
                           "mcap_bytes": mcap.stat().st_size if mcap.exists() else 0})
                 rows.append(r)
                 print("paper resolution", r, flush=True)
     return rows
 
 
-def headless_rtf(duration, model=None, spacing=None):
+def headless_rtf(duration, model=None, spacing=None, over=None):
     """The engine alone (`flame-sim run`, no node, no recording) on the candle."""
     import json
     with tempfile.TemporaryDirectory() as tmp:
@@ -283,9 +293,11 @@ def headless_rtf(duration, model=None, spacing=None):
                 "--duration", str(duration), "--json"]
         if model is not None:
             args += ["--model", model]
-        if spacing is not None:
-            config = Path(tmp) / "spacing.yaml"
-            config.write_text(f"particle_spacing_m: {spacing}\n")
+        values = {**({} if spacing is None else {"particle_spacing_m": spacing}),
+                  **(over or {})}
+        if values:
+            config = Path(tmp) / "parameters.yaml"
+            config.write_text("".join(f"{k}: {v}\n" for k, v in values.items()))
             args += ["--config", str(config)]
         out = subprocess.run(args, env=env_for(1), cwd=REPO, capture_output=True, text=True,
                              check=True)
@@ -369,7 +381,9 @@ def main(argv=None):
         "requested:",
     ]
     for r in fine:
-        lines.append(f"  {r['model']} model, {'with' if r['sensors'] else 'without'} cameras "
+        variant = "" if r["variant"] == "default" else f" ({r['variant']})"
+        lines.append(f"  {r['model']} model{variant}, "
+                     f"{'with' if r['sensors'] else 'without'} cameras "
                      f"and probes: achieved real-time factor "
                      f"{r['achieved_rtf_diagnostics']:.3f} (diagnostics), "
                      f"{r['achieved_rtf_from_stamps']:.3f} (stamps); step "

@@ -1,10 +1,10 @@
 """Where the acoustic limit comes from (README, "Time step"): on the physical candle, the share
 of steps that begin with some gas compressed (rho >= rho_0, the only gas the clamped pressure
 pushes, and so the steps the acoustic limit sets), by the step's place in the resampling cycle
-(the step that applies a resampling first), with the resampling's additions as shipped, with
-the paper's additions and step-count cadence (the physical model before additions_on_lattice
-and resample_travel_h), and switched off (min_neighbors 1: no flame particle has fewer); and
-the limits that set the steps.
+(the step that applies a resampling first), with the resampling's additions as shipped (the
+paper's points, every 5 steps), on the air lattice with the travel cadence
+(additions_on_lattice, resample_travel_h 1), and switched off (min_neighbors 1: no flame
+particle has fewer); and the limits that set the steps.
 
     .venv/bin/python bench/compression.py [--out bench/results] [--steps 500] [--spacing 0.00145]
 
@@ -18,7 +18,6 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from provenance import stamp  # noqa: E402
@@ -27,9 +26,9 @@ from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.particles import GAS  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
 
-VARIANTS = {"additions as shipped": {},
-            "the paper's additions, every 5 steps": {"additions_on_lattice": False,
-                                                     "resample_travel_h": 0.0},
+VARIANTS = {"additions as shipped (the paper's, every 5 steps)": {},
+            "additions on the air lattice, resampling by travel": {
+                "additions_on_lattice": True, "resample_travel_h": 1.0},
             "additions off (min_neighbors 1)": {"min_neighbors": 1}}
 WARM_S = 1.0
 

@@ -54,9 +54,10 @@ METHODS = {
     "physical, sound speed x0.5": {"model": "physical", "sound_speed_m_s": Scaled(0.5)},
     # the step before b01f092 bound at about this (the acoustic limit on every step)
     "physical, dt <= 0.4 ms": {"model": "physical", "max_dt_s": 0.0004},
-    # the physical model before additions_on_lattice and resample_travel_h (engine 00b0a4b)
-    "physical, paper's additions": {"model": "physical", "additions_on_lattice": False,
-                                    "resample_travel_h": 0.0},
+    # additions that compress nothing, and the resampling cadence that long steps need
+    "physical, additions on the air lattice": {"model": "physical",
+                                               "additions_on_lattice": True,
+                                               "resample_travel_h": 1.0},
     "brookshaw Laplacian": {"laplacian": "brookshaw"},
     "no pressure clamp": {"clamp_negative_pressure": False},
     "sound speed x0.5": {"sound_speed_m_s": Scaled(0.5)},

@@ -85,9 +85,7 @@ def test_wind_moves_the_flame_downwind_and_shortens_it(model):
     # cache, 0.941 freshly compiled, whose rounding sends the flicker elsewhere), the physical
     # model's by about 30 %
     assert windy_h < (0.96 if model == "paper" else 0.85) * calm_h
-    # and smaller: its heat is blown away (the physical flame since its additions took the
-    # air lattice's sites: 15 % fewer flame particles, its height 26 % lower; before, over 20 %)
-    assert windy_n < (0.8 if model == "paper" else 0.9) * calm_n
+    assert windy_n < 0.8 * calm_n                      # and smaller: its heat is blown away
     # stands up again: taller than in the wind, and near its calm height (the physical flame's
     # calm window still holds its forming overshoot, 10-20 % above its steady height)
     after_h = np.median(_window(rows, 3.8, 4.5, 2))

@@ -99,11 +99,14 @@ class ModelParameters:
     resample_interval_steps: int = _p(5, "steps", "resample every N steps", 1, 1000)
     resample_travel_h: float = _p(0.0, "h", "physical model: resample sooner, once the fastest "
                                   "gas may have moved this many support radii h since the "
-                                  "last resampling (0: every N steps only)", 0.0, 100.0)
+                                  "last resampling (0, the default: every N steps only; 1 "
+                                  "with additions_on_lattice)", 0.0, 100.0)
     additions_on_lattice: bool = _p(False, "", "physical model: each resampling addition "
                                     "takes the nearest free site of the ghost-air lattice (no "
                                     "gas within a spacing) instead of the paper's point one "
-                                    "spacing out, so it adds no compression")
+                                    "spacing out, so it adds no compression and the step "
+                                    "grows 3x; off by default: the flame height then no "
+                                    "longer converges (README, 'Time step')")
     min_neighbors: int = _p(20, "1", "N_min: flame particles with fewer neighbours get a new "
                             "particle along their outward normal", 1, 200)
     max_particles: int = _p(20000, "1", "particle budget; additions never exceed it", 16,
@@ -160,10 +163,7 @@ MODEL_DEFAULTS = {
     # mixing needs from a model whose gas has the ambient density everywhere
     "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005,
                  "heat_diffusivity_k_h": 5.0e-5, "fuel_diffusivity_k_f": 2.0e-8,
-                 "kinematic_viscosity_m2_s": 1e-4,
-                 # the ghost-air shell is h thick: renew it (and resample) before the gas can
-                 # have left it (step.resampling_due)
-                 "resample_travel_h": 1.0, "additions_on_lattice": True},
+                 "kinematic_viscosity_m2_s": 1e-4},
 }
 DEFAULT_MODEL = "paper"
 
