@@ -12,6 +12,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -30,12 +31,21 @@ PICTURES = {
     "physical_wind": ("wind", 2.6, "the physical model: the wind bends the flame"),
     "physical_merge": ("merge", 2.0, "the physical model: two wicks 20 mm apart"),
     "physical_burner": ("burner", 3.0, "the physical model: the 5 kW burner"),
+    "physical_candle_lattice": ("candle", 3.0, "the physical model with its additions on the "
+                                "air lattice (the speed option)"),
 }
+# parameters beyond the scene's, for the pictures that need them (a YAML passed as --config)
+PARAMETERS = {"physical_candle_lattice": {"additions_on_lattice": "true",
+                                          "resample_travel_h": "1.0"}}
 
 
-def command(name: str, out: Path) -> list:
+def command(name: str, out: Path, config_dir: Path) -> list:
     scene, duration, _ = PICTURES[name]
     model = ["--model", "physical"] if name.startswith("physical_") else []
+    if name in PARAMETERS:
+        config = config_dir / f"{name}.yaml"
+        config.write_text("".join(f"{k}: {v}\n" for k, v in PARAMETERS[name].items()))
+        model += ["--config", str(config)]
     return [str(Path(sys.executable).parent / "flame-sim"), "run", "--scene", scene,
             "--duration", str(duration), "--render", str(out / f"{name}.png"), "--json",
             "--no-sensors"] + model
@@ -50,8 +60,9 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, NUMBA_THREADING_LAYER="workqueue")
     for name in a.only or PICTURES:
-        cmd = command(name, out)
-        res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = command(name, out, Path(tmp))
+            res = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True)
         if res.returncode != 0:
             print(f"{name}: failed: {res.stderr.strip()[-500:]}", file=sys.stderr)
             return 1
