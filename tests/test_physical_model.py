@@ -14,6 +14,8 @@ from flame_sim.engine.combustion import (archimedes_buoyancy, burning_fuel_burnt
 from flame_sim.engine.emission import outward_normals
 from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
+from flame_sim.engine import layout as lay
+from flame_sim.engine.particles import GAS, GHOST
 from flame_sim.engine.simulation import Simulation, lattice_mass
 
 PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}  # fast, under-resolved
@@ -165,6 +167,41 @@ def test_ghost_air_surrounds_the_gas_at_ambient_state():
     assert dist.max() < h + 0.5 * d        # a shell within the gas's reach ...
     assert dist.min() > 0.25 * d            # ... not on top of it (it was built 0.75 d away)
     assert np.all(np.isfinite(vg))
+
+
+def test_the_dense_and_the_hashed_site_table_build_the_same_air_shell():
+    """Regeneration addresses the sites of the gas's box densely when they fit the table and
+    hashes them otherwise: the two must give the same ghosts, in the same order."""
+    from flame_sim.engine.ghost_air import regenerate_ghosts
+    from flame_sim.engine.particles import allocate_sites
+    sim = Simulation(load_scene("candle", PHYSICAL_3MM))
+    sim.advance(0.2)
+    f, n0 = sim.fields, sim.n
+    saved = [a.copy() for a in f]
+    gas = f.solid[:n0] == GAS
+    d, h = sim.params.particle_spacing_m, sim.params.support_radius_m
+    margin = 2.0 * h + 2.0 * d  # regenerate_ghosts' box margin
+    extent = (f.x[:n0][gas].max(0) - f.x[:n0][gas].min(0) + 2 * margin) / d + 2
+    box_sites = int(np.prod(np.floor(extent)))
+    shells = []
+    used = []
+    for size in (8 * box_sites, box_sites // 3):
+        table = allocate_sites(size // 4)
+        for a, b in zip(f, saved):
+            a[:] = b
+        counters = sim.counters.copy()
+        counters[lay.C_N] = n0
+        assert regenerate_ghosts(f, counters, table, sim.coeffs, f.x.shape[0])
+        n = counters[lay.C_N]
+        ghost = f.solid[:n] == GHOST
+        shells.append((f.x[:n][ghost].copy(), f.v[:n][ghost].copy()))
+        used.append((table.stamp == table.generation[0]).sum())
+        assert table.stamp.shape[0] >= 2 * used[-1]  # room to probe
+    assert table.stamp.shape[0] < 0.8 * box_sites  # the second table hashed
+    big, small = shells
+    assert len(big[0]) > 100 and used[0] == used[1]
+    np.testing.assert_array_equal(big[0], small[0])
+    np.testing.assert_array_equal(big[1], small[1])
 
 
 def test_quiet_physical_gas_at_rest_stays_at_rest():

@@ -31,9 +31,14 @@ _EMITTED = 2
 
 
 @njit(inline="always", cache=True)
-def _slot(sites, ix, iy, iz, gen):
+def _slot(sites, ix, iy, iz, gen, box):
     """The table slot of site (ix, iy, iz): where it is stored, or the free slot where it
-    would go (linear probing; a slot is in use when its stamp is the current generation)."""
+    would go (a slot is in use when its stamp is the current generation). In a dense box
+    (from _dense_box) the slot is the site's index in the box, so that neighbouring sites
+    share cache lines and nothing is probed; otherwise a hash with linear probing."""
+    dense, x0, y0, z0, ny, nz = box
+    if dense:
+        return ((ix - x0) * ny + (iy - y0)) * nz + (iz - z0)
     mask = sites.stamp.shape[0] - 1
     b = ((ix * 73856093) ^ (iy * 19349663) ^ (iz * 83492791)) & mask
     while sites.stamp[b] == gen:
@@ -41,6 +46,21 @@ def _slot(sites, ix, iy, iz, gen):
             return b
         b = (b + 1) & mask
     return b
+
+
+@njit(cache=True)
+def _dense_box(lo, hi, margin, inv_d, table_size):
+    """(dense, first site x, y, z, extent y, z): the sites of the box [lo, hi] grown by
+    `margin`, addressed densely when they fit the table. A tuple of scalars, not an array:
+    an array handed to the inlined _slot in the hot loop made regeneration 4x slower
+    (numba 0.68)."""
+    x0 = np.int64(np.floor((lo[0] - margin) * inv_d))
+    y0 = np.int64(np.floor((lo[1] - margin) * inv_d))
+    z0 = np.int64(np.floor((lo[2] - margin) * inv_d))
+    nx = np.int64(np.ceil((hi[0] + margin) * inv_d)) - x0 + 1
+    ny = np.int64(np.ceil((hi[1] + margin) * inv_d)) - y0 + 1
+    nz = np.int64(np.ceil((hi[2] + margin) * inv_d)) - z0 + 1
+    return nx * ny * nz <= table_size, x0, y0, z0, ny, nz
 
 
 @njit(inline="always", cache=True)
@@ -91,6 +111,8 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
     if not any_gas:
         return True
     block2 = (BLOCK_FRACTION * d) ** 2
+    # every site claimed below is within 1.5 d of a particle within 2h of the gas's box
+    box = _dense_box(lo, hi, 2.0 * h + 2.0 * d, inv_d, sites.stamp.shape[0])
     # 1. sites taken by gas, or by solids near the gas
     for i in range(n):
         if f.solid[i] != GAS:
@@ -111,7 +133,7 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
                     e2 = (bz + oz) * d - f.x[i, 2]
                     if e0 * e0 + e1 * e1 + e2 * e2 >= block2:
                         continue
-                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen)
+                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen, box)
                     if sites.stamp[b] != gen:
                         _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _BLOCKED)
     # 2. every free site within h of a gas particle, with the kernel-weighted mean velocity
@@ -134,7 +156,7 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
                     r2 = e0 * e0 + e1 * e1 + e2 * e2
                     if r2 >= h2:
                         continue
-                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen)
+                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen, box)
                     if sites.stamp[b] != gen:
                         _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _EMITTED)
                         sites.vsum[b, 0] = 0.0

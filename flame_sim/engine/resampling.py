@@ -100,6 +100,25 @@ def _point_outward(f, i, spacing, step):
 
 
 @njit(cache=True)
+def _outward_candidates(f, n, spacing, min_neighbors, t_ignite, f_min, step, cap):
+    """5.2.1's candidates, at most `cap`: the flame particles with fewer than N_min gas or
+    solid neighbours and the point one diameter out along each one's outward normal. Both
+    addition rules start from them."""
+    index = np.empty(min(n, cap), np.int64)
+    point = np.empty((min(n, cap), 3))
+    count = 0
+    for i in range(n):
+        if count >= cap:
+            break
+        if not _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
+            continue
+        point[count, 0], point[count, 1], point[count, 2] = _point_outward(f, i, spacing, step)
+        index[count] = i
+        count += 1
+    return index[:count], point[:count]
+
+
+@njit(cache=True)
 def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbors, t_ignite,
                       f_min, step, pending):
     """5.2.1: around each flame particle (solids included) with fewer than N_min gas or solid
@@ -109,14 +128,12 @@ def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbor
     `f` is the state after the step, `s` (with the grid) the sorted state the step read."""
     dedupe = DEDUPE_FRACTION * spacing
     dedupe2 = dedupe * dedupe
-    cap = pending.x.shape[0]
+    index, point = _outward_candidates(f, n, spacing, min_neighbors, t_ignite, f_min, step,
+                                       pending.x.shape[0])
     count = 0
-    for i in range(n):
-        if count >= cap:
-            break
-        if not _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
-            continue
-        c0, c1, c2 = _point_outward(f, i, spacing, step)
+    for k in range(index.shape[0]):
+        i = index[k]
+        c0, c1, c2 = point[k, 0], point[k, 1], point[k, 2]
         # the sorted state the step read, around particle i (the candidate is within h)
         if not _material_near(s.x, s.solid, cell[i, 0], cell[i, 1], cell[i, 2], bucket_start,
                               layout, c0, c1, c2, dedupe2):
@@ -140,17 +157,15 @@ def propose_additions_on_lattice(f, s, n, bucket_start, layout, spacing, h, bloc
     block2 = (block_fraction * spacing) ** 2
     inv_d = 1.0 / spacing
     inv_h = 1.0 / h
-    cap = pending.x.shape[0]
     point_cell = np.empty(3, np.int64)
     site = np.empty(3)
     dist2 = np.empty(8)
+    index, point = _outward_candidates(f, n, spacing, min_neighbors, t_ignite, f_min, step,
+                                       pending.x.shape[0])
     count = 0
-    for i in range(n):
-        if count >= cap:
-            break
-        if not _lacks_neighbours(f, i, min_neighbors, t_ignite, f_min):
-            continue
-        p0, p1, p2 = _point_outward(f, i, spacing, step)
+    for k in range(index.shape[0]):
+        i = index[k]
+        p0, p1, p2 = point[k, 0], point[k, 1], point[k, 2]
         b0 = np.floor(p0 * inv_d)
         b1 = np.floor(p1 * inv_d)
         b2 = np.floor(p2 * inv_d)

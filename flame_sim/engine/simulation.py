@@ -197,8 +197,6 @@ class Simulation:
         self.counters[lay.C_N] = n0
         self.counters[lay.C_GHOST_PENDING] = 1
         self.monitor = np.zeros(lay.M_COUNT, dtype=np.float64)
-        # each step's density pass writes this before dt is chosen; nothing reads it earlier
-        self.monitor[lay.M_RHO_MAX] = p.rest_density_kg_m3
         self.ledger = np.zeros(lay.L_COUNT, dtype=np.float64)
         self._ledger_mark = (0.0, self.ledger.copy())
         self.sources = self._sources()

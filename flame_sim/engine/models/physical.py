@@ -54,6 +54,22 @@ from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_coun
 KEEP_FUEL_ABOVE = 1e-3
 
 
+@njit(inline="always", cache=True)
+def _count_neighbours(s, near, t_ign, f_min):
+    """Resampling's counts over a listed neighbourhood (self included): flame particles
+    (5.2.2) and gas or solid particles (5.2.1; ghost air is not flame material)."""
+    flames = 0
+    count = 0
+    for t in range(near.shape[0]):
+        j = near[t]
+        if s.solid[j] == GHOST:
+            continue
+        count += 1
+        if is_flame(s.T[j], s.F[j], t_ign, f_min):
+            flames += 1
+    return flames, count
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
                   flame_nbr, nbr_count, nbr, nbr_len):
@@ -61,11 +77,11 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     state equation (clamped at 0 by default, as in the paper model: the shell is built a
     spacing away from the gas, so the interface is slightly rarefied). Solids are full-density
     walls (rho_0) and ghost air is ambient (rho_0, p = 0); burning solids count their
-    neighbours for resampling (5.2.1). Counts flame neighbours (5.2.2) and gas/solid
-    neighbours only with `counts` (the steps whose resampling reads them; without them the sum
-    is a branch-free loop, neighbors.poly6_row_listed, as in the paper model). Lists each
-    scanned particle's neighbours for the force pass (neighbors.list_candidate). Returns max
-    gas density. The outputs are plain arrays: numba 0.68 drops writes through namedtuple
+    neighbours for resampling (5.2.1). The sum is a branch-free loop
+    (neighbors.poly6_row_listed) that lists each scanned particle's neighbours for the force
+    pass; with `counts` (the steps whose resampling reads them) the flame neighbours (5.2.2)
+    and gas/solid neighbours are counted over that list, not in the scan. Returns max gas
+    density. The outputs are plain arrays: numba 0.68 drops writes through namedtuple
     attributes in prange."""
     h = c[K_H]
     h2 = h * h
@@ -89,8 +105,6 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             nbr_len[i] = 0
             continue
         acc = 0.0
-        flames = 0
-        count = 0
         listed = 0
         xi0 = s.x[i, 0]
         xi1 = s.x[i, 1]
@@ -101,30 +115,13 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
             for piece in range(2):  # the second piece is empty unless the table wraps
                 lo = lo1 if piece == 0 else lo2
                 hi = hi1 if piece == 0 else hi2
-                if not counts:  # most steps: the branch-free sum
-                    row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6,
-                                                       nbr, i, listed)
-                    acc += row_sum
-                    continue
-                for j in range(lo, hi):
-                    r0 = xi0 - s.x[j, 0]
-                    r1 = xi1 - s.x[j, 1]
-                    r2 = xi2 - s.x[j, 2]
-                    rr = r0 * r0 + r1 * r1 + r2 * r2
-                    if rr >= h2:
-                        continue
-                    listed = list_candidate(nbr, i, listed, j, True)
-                    acc += poly6(rr, h2, c_poly6)
-                    kj = s.solid[j]
-                    if kj == GHOST:
-                        continue
-                    count += 1
-                    if is_flame(s.T[j], s.F[j], t_ign, f_min):
-                        flames += 1
+                row_sum, listed = poly6_row_listed(s.x, xi0, xi1, xi2, lo, hi, h2, c_poly6,
+                                                   nbr, i, listed)
+                acc += row_sum
         nbr_len[i] = listed
         if counts:
-            flame_nbr[i] = flames
-            nbr_count[i] = count
+            near = listed_neighbors(s.x, h, cell, bucket_start, layout, i, nbr, nbr_len)
+            flame_nbr[i], nbr_count[i] = _count_neighbours(s, near, t_ign, f_min)
         if kind == GAS:
             r = acc * mass
             rho[i] = r
