@@ -80,8 +80,8 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
         if key.endswith("_order"):
             assert np.array_equal(got, want), key
         elif key.endswith("_sim_time"):
-            # the same steps; their dts, set by maxima that the builds round apart (a fresh
-            # compile and a cached one differ by an ulp), agree to rounding
+            # the same steps; their dts, set by maxima that the builds round apart (the
+            # chunks' sums), agree to rounding
             assert got[1] == want[1], key
             assert abs(got[0] - want[0]) <= 1e-12 * want[0], key
         else:

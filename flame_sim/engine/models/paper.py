@@ -38,9 +38,12 @@ from ..threads import PARALLEL
 
 # Pairs closer than this fraction of h carry no direction: gradient terms skip them.
 MIN_DISTANCE_FRACTION = 1e-6
-# All of LLVM's fast-math flags: the pair loops vectorise. A NaN state still shows in the
-# read-outs (statistics()['finite'] is computed by numpy, outside the compiled passes).
-FASTMATH = True
+# IEEE arithmetic in the passes, no fast-math: with LLVM's fast-math flags the sums were
+# reassociated differently when a process compiled the loop than when it loaded it from the
+# cache (the 2 mm candle's state parted by an ulp at the first resampling, then the flames
+# drifted apart: a figure depended on whether its run found a warm cache). Measured on the
+# 1.45 mm candle, the passes cost the same either way (within 3 %, 3 interleaved rounds).
+FASTMATH = False
 # error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
 # inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
 
