@@ -61,3 +61,20 @@ def test_non_finite_inputs_are_refused_and_change_nothing(bad):
     assert np.array_equal(sim.wind, before)
     sim.advance(0.05)
     assert sim.statistics()["finite"]
+
+
+@pytest.mark.parametrize("model", ["paper", "physical"])
+def test_a_blown_up_state_is_reported_not_a_crash(model):
+    """A step past every stable bound blows the gas up to NaN; the compiled loop must go on
+    (and the read-outs say `finite: False`), never read or write outside its arrays. On
+    94fe6a6 the paper candle at 5x its step crashed the process (a rescanned neighbour list
+    handed out unwritten indices)."""
+    from flame_sim.engine.config import load_scene
+    from flame_sim.engine.simulation import Simulation
+    sim = Simulation(load_scene("candle", {"model": model, "particle_spacing_m": 0.003}))
+    sim.advance(0.05)
+    gas = np.flatnonzero(sim.fields.solid[:sim.n] == -1)
+    sim.fields.x[gas[::3]] = np.nan  # a third of the gas nowhere
+    sim.fields.x[gas[1::3]] = 1e30  # and a third absurdly far
+    sim.advance(0.02, max_steps=20)
+    assert not sim.statistics()["finite"]

@@ -28,6 +28,7 @@ BLOCK_FRACTION = 1.0
 GAS_VELOCITY_SHARE = 1.0
 _BLOCKED = 1
 _EMITTED = 2
+_FAR_M = 1000.0
 
 
 @njit(inline="always", cache=True)
@@ -51,9 +52,15 @@ def _slot(sites, ix, iy, iz, gen, box):
 @njit(cache=True)
 def _dense_box(lo, hi, margin, inv_d, table_size):
     """(dense, first site x, y, z, extent y, z): the sites of the box [lo, hi] grown by
-    `margin`, addressed densely when they fit the table. A tuple of scalars, not an array:
-    an array handed to the inlined _slot in the hot loop made regeneration 4x slower
+    `margin`, addressed densely when they fit the table (its volume is checked in floating
+    point first, so an absurd box cannot overflow the integers). A tuple of scalars, not an
+    array: an array handed to the inlined _slot in the hot loop made regeneration 4x slower
     (numba 0.68)."""
+    volume = 1.0
+    for k in range(3):
+        volume *= (hi[k] - lo[k] + 2.0 * margin) * inv_d + 3.0
+    if not volume <= table_size:
+        return False, 0, 0, 0, 0, 0
     x0 = np.int64(np.floor((lo[0] - margin) * inv_d))
     y0 = np.int64(np.floor((lo[1] - margin) * inv_d))
     z0 = np.int64(np.floor((lo[2] - margin) * inv_d))
@@ -61,6 +68,16 @@ def _dense_box(lo, hi, margin, inv_d, table_size):
     ny = np.int64(np.ceil((hi[1] + margin) * inv_d)) - y0 + 1
     nz = np.int64(np.ceil((hi[2] + margin) * inv_d)) - z0 + 1
     return nx * ny * nz <= table_size, x0, y0, z0, ny, nz
+
+
+@njit(inline="always", cache=True)
+def _placeable(f, i):
+    """A position the site arithmetic can take: finite and within a kilometre (a blown-up
+    state's particles get no sites; `statistics()['finite']` reports the state)."""
+    for k in range(3):
+        if not abs(f.x[i, k]) < _FAR_M:
+            return False
+    return True
 
 
 @njit(inline="always", cache=True)
@@ -103,7 +120,7 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
     hi = np.full(3, -np.inf)
     any_gas = False
     for i in range(n):
-        if f.solid[i] == GAS:
+        if f.solid[i] == GAS and _placeable(f, i):
             any_gas = True
             for k in range(3):
                 lo[k] = min(lo[k], f.x[i, k])
@@ -115,6 +132,8 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
     box = _dense_box(lo, hi, 2.0 * h + 2.0 * d, inv_d, sites.stamp.shape[0])
     # 1. sites taken by gas, or by solids near the gas
     for i in range(n):
+        if not _placeable(f, i):
+            continue
         if f.solid[i] != GAS:
             near = True
             for k in range(3):
@@ -142,7 +161,7 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
     h2 = h * h
     listed = 0
     for i in range(n):
-        if f.solid[i] != GAS:
+        if f.solid[i] != GAS or not _placeable(f, i):
             continue
         bx = np.int64(np.round(f.x[i, 0] * inv_d))
         by = np.int64(np.round(f.x[i, 1] * inv_d))

@@ -103,13 +103,14 @@ def _rows_distinct(layout):
 @njit(cache=True)
 def cell_of(x, inv_cell, out):
     """Integer cell coordinates of position x (clamped so the conversion stays defined for
-    absurd coordinates), written into out[0:3]."""
+    absurd coordinates, NaN included: a blown-up state must not index out of the tables),
+    written into out[0:3]."""
     for k in range(3):
         c = np.floor(x[k] * inv_cell)
-        if c > _CELL_LIMIT:
-            c = _CELL_LIMIT
-        elif c < -_CELL_LIMIT:
+        if not c > -_CELL_LIMIT:  # also NaN
             c = -_CELL_LIMIT
+        elif c > _CELL_LIMIT:
+            c = _CELL_LIMIT
         out[k] = np.int64(c)
 
 
@@ -232,8 +233,10 @@ def listed_neighbors(x, h, cell, bucket_start, layout, i, nbr, nbr_len):
     if count < nbr.shape[1]:
         return nbr[i, :count]
     out = np.empty(count, nbr.dtype)
-    neighbors_by_scan(x, 0, h, cell, bucket_start, layout, i, out)
-    return out
+    found = neighbors_by_scan(x, 0, h, cell, bucket_start, layout, i, out)
+    # never the unwritten tail: a rescan that finds fewer (a blown-up, NaN state) would
+    # hand out uninitialised indices
+    return out[:min(found, count)]
 
 
 def brute_force_neighbors(x: np.ndarray, h: float):

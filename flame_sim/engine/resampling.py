@@ -215,10 +215,10 @@ def _drop_mutual_duplicates(pending, count, dedupe):
     dedupe2 = dedupe * dedupe
     for c in range(count):
         pending.accepted[c] = 1
+    here = np.empty(3, np.int64)
     for c in range(count):
-        cx = np.int64(np.floor(pending.x[c, 0] * inv))
-        cy = np.int64(np.floor(pending.x[c, 1] * inv))
-        cz = np.int64(np.floor(pending.x[c, 2] * inv))
+        cell_of(pending.x[c], inv, here)  # the sort's cells (clamped like them)
+        cx, cy, cz = here[0], here[1], here[2]
         keep = True
         for dz in range(-1, 2):
             for dy in range(-1, 2):
