@@ -41,8 +41,9 @@ MIN_DISTANCE_FRACTION = 1e-6
 # IEEE arithmetic in the passes, no fast-math: with LLVM's fast-math flags the sums were
 # reassociated differently when a process compiled the loop than when it loaded it from the
 # cache (the 2 mm candle's state parted by an ulp at the first resampling, then the flames
-# drifted apart: a figure depended on whether its run found a warm cache). Measured on the
-# 1.45 mm candle, the passes cost the same either way (within 3 %, 3 interleaved rounds).
+# drifted apart: a figure depended on whether its run found a warm cache). The price: the
+# physical candle's passes cost the same (within 3 %), the dam break's step up to about 20 %
+# more in some rounds of bench/step_ab.py, where the vectorised density sum mattered.
 FASTMATH = False
 # error_model="numpy" on the passes: a blown-up state (a density of 0, NaN positions) gives
 # inf and NaN, which the read-outs report (`finite`), instead of raising from compiled code.
