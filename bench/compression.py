@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     for name, over in VARIANTS.items():
         interval, compressed, seen, limits, per_s = measure(a.spacing, a.steps, over)
         by_phase = ", ".join(f"{100 * compressed[k] / seen[k]:.0f} % of {seen[k]}"
-                             for k in range(1, interval + 1) if seen[k])
+                             for k in sorted(seen) if seen[k])
         total = 100 * sum(compressed.values()) / a.steps
         lims = ", ".join(f"{k} {100 * v / a.steps:.0f} %" for k, v in limits.most_common())
         lines.append(f"  {name}: steps with compressed gas {total:.0f} %; by place in the "

@@ -54,6 +54,8 @@ METHODS = {
     "physical, sound speed x0.5": {"model": "physical", "sound_speed_m_s": Scaled(0.5)},
     # the step before b01f092 bound at about this (the acoustic limit on every step)
     "physical, dt <= 0.4 ms": {"model": "physical", "max_dt_s": 0.0004},
+    # the cadence before the resampling period (so a shorter step resampled more often)
+    "physical, resampling every 5 steps": {"model": "physical", "resample_period_s": 0.0},
     # additions that compress nothing, and the resampling cadence that long steps need
     "physical, additions on the air lattice": {"model": "physical",
                                                "additions_on_lattice": True,

@@ -143,7 +143,8 @@ def test_bad_wind_and_parameters_are_refused_and_change_nothing():
 
 def _physical_flame_block(on_lattice):
     params = dict(QUIET_PHYSICAL, resampling_enabled=True, resample_interval_steps=1,
-                  fixed_dt_s=1e-5, ghost_air_enabled=True, additions_on_lattice=on_lattice)
+                  resample_period_s=0.0, fixed_dt_s=1e-5, ghost_air_enabled=True,
+                  additions_on_lattice=on_lattice)
     return Simulation(scene(params, gas_block=FLAME_BLOCK, model="physical"))
 
 

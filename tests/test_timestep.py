@@ -5,6 +5,7 @@ import pytest
 
 from engine_helpers import QUIET, scene
 from flame_sim.engine import layout as lay
+from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
 from flame_sim.engine.simulation import (Simulation, coefficient_vector, lattice_diagonals,
                                          lattice_mass)
@@ -97,7 +98,8 @@ def test_resampling_comes_sooner_when_the_gas_travels_far():
 
     def cycle(travel_h, speed_times_dt):
         p = ModelParameters.for_model("physical", particle_spacing_m=0.003,
-                                      resample_interval_steps=5, resample_travel_h=travel_h)
+                                      resample_interval_steps=5, resample_period_s=0.0,
+                                      resample_travel_h=travel_h)
         c = coefficient_vector(p, lattice_mass(p))
         counters = np.zeros(lay.C_COUNT, np.int64)
         monitor = np.zeros(lay.M_COUNT)
@@ -114,3 +116,36 @@ def test_resampling_comes_sooner_when_the_gas_travels_far():
     assert cycle(1.0, 0.1) == [5, 10]          # slow gas: the step count rules
     assert cycle(1.0, 0.6) == [2, 4, 6, 8, 10]  # 0.6 h a step: due once 1.2 h >= h
     assert cycle(1.0, 1.5) == list(range(1, 11))
+
+
+def _resampling_times(sim, duration):
+    """The simulated times of the steps that ended with a resampling, stepping one by one."""
+    times = []
+    while sim.time < duration:
+        sim.step()
+        if sim.counters[lay.C_SINCE_RESAMPLE] == 0:
+            times.append(sim.time)
+    return np.array(times)
+
+
+def test_the_physical_model_resamples_by_simulated_time_whatever_the_step():
+    """resample_period_s (the physical model's 3.5 ms): the candle resamples as often in
+    simulated time with its adaptive step as with the step capped at a fifth of it, so the
+    air its additions bring in does not depend on the step; by steps (period 0) the short
+    step resamples several times as often (what made the flame change with dt)."""
+    def per_second(**over):
+        sim = Simulation(load_scene("candle", dict(model="physical", particle_spacing_m=0.003,
+                                                   **over)))
+        sim.advance(0.05)
+        t0 = sim.time
+        times = _resampling_times(sim, t0 + 0.1)
+        return len(times) / (sim.time - t0)
+
+    period = ModelParameters.for_model("physical").resample_period_s
+    shipped = per_second()
+    capped = per_second(max_dt_s=period / 20)
+    assert abs(shipped - capped) <= 0.1 * capped
+    assert abs(capped - 1.0 / period) <= 0.1 / period
+    by_steps = per_second(resample_period_s=0.0)
+    by_steps_capped = per_second(resample_period_s=0.0, max_dt_s=period / 20)
+    assert by_steps_capped > 2.0 * by_steps

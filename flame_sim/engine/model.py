@@ -96,11 +96,17 @@ class ModelParameters:
     # --- resampling (paper 5.2) ---
     resampling_enabled: bool = _p(True, "", "add and delete particles around the flame (paper "
                                   "5.2); off keeps a fixed set of particles, for studies")
-    resample_interval_steps: int = _p(5, "steps", "resample every N steps", 1, 1000)
+    resample_interval_steps: int = _p(5, "steps", "resample every N steps (unless "
+                                      "resample_period_s is set)", 1, 1000)
+    resample_period_s: float = _p(0.0, "s", "physical model: resample every this much "
+                                  "simulated time instead of every N steps, so that the "
+                                  "flame does not change with the step (0: by steps; "
+                                  "3.5 ms in the physical model, README 'Time step')",
+                                  0.0, 1.0)
     resample_travel_h: float = _p(0.0, "h", "physical model: resample sooner, once the fastest "
                                   "gas may have moved this many support radii h since the "
-                                  "last resampling (0, the default: every N steps only; 1 "
-                                  "with additions_on_lattice)", 0.0, 100.0)
+                                  "last resampling (0, the default: by the period or the steps "
+                                  "only; 1 with additions_on_lattice)", 0.0, 100.0)
     additions_on_lattice: bool = _p(False, "", "physical model: each resampling addition "
                                     "takes the nearest free site of the ghost-air lattice (no "
                                     "gas within a spacing) instead of the paper's point one "
@@ -122,6 +128,10 @@ class ModelParameters:
     cfl_number: float = _p(0.6, "1", "acoustic CFL: dt <= C h / (c + |v|max)", 0.01, 0.8)
     dt_safety: float = _p(1.0, "1", "multiplies every stability limit of the adaptive dt",
                           0.01, 2.0)
+    dt_growth: float = _p(1.25, "1", "largest growth of the adaptive dt from one step to the "
+                          "next (its limits read the last step's maxima); 2 in the physical "
+                          "model, whose resampling goes by time (README 'Time step')", 1.01,
+                          10.0)
     max_dt_s: float = _p(0.004, "s", "upper bound of the adaptive dt", 1e-7, 1.0)
     fixed_dt_s: float = _p(0.0, "s", "fixed dt for studies; 0 = adaptive", 0.0, 1.0)
 
@@ -163,7 +173,14 @@ MODEL_DEFAULTS = {
     # mixing needs from a model whose gas has the ambient density everywhere
     "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005,
                  "heat_diffusivity_k_h": 5.0e-5, "fuel_diffusivity_k_f": 2.0e-8,
-                 "kinematic_viscosity_m2_s": 1e-4},
+                 "kinematic_viscosity_m2_s": 1e-4,
+                 # the resampling's cadence in time: by steps, a shorter step resampled more
+                 # often and made the flame shorter (bench/time_step_error.py); 3.5 ms is
+                 # what 5 steps were at the scenes' 1.5 mm
+                 "resample_period_s": 0.0035,
+                 # with the cadence in time, the step may regrow faster after the additions'
+                 # compression without changing the flame (bench/time_step_error.py)
+                 "dt_growth": 2.0},
 }
 DEFAULT_MODEL = "paper"
 

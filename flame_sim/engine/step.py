@@ -10,16 +10,12 @@ from numba import njit
 
 from . import resampling
 from .layout import (C_ADDED, C_BUDGET_HITS, C_DELETED, C_N, C_PENDING, C_PROPOSALS,
-                     C_REFUSED, C_SINCE_RESAMPLE, K_CFL, K_CLAMP, K_DTFIXED, K_DTMAX, K_H,
-                     K_INTERVAL, K_KF, K_KH, K_LATTICE_HEAT, K_LATTICE_VISC, K_LIMIT, K_MU, K_RHO0,
-                     K_SAFETY, K_SOUND, K_TAMB, K_TRAVEL, L_FUEL_DELETED, L_HEAT_DELETED,
-                     M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX, M_TMAX,
-                     M_TRAVEL, M_VMAX, T_DT)
+                     C_REFUSED, C_SINCE_RESAMPLE, K_CFL, K_CLAMP, K_DT_GROWTH, K_DTFIXED,
+                     K_DTMAX, K_H, K_INTERVAL, K_KF, K_KH, K_LATTICE_HEAT, K_LATTICE_VISC,
+                     K_LIMIT, K_MU, K_PERIOD, K_RHO0, K_SAFETY, K_SOUND, K_TAMB, K_TRAVEL,
+                     L_FUEL_DELETED, L_HEAT_DELETED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
+                     M_DIAG_VISC, M_RHO_MAX, M_SINCE_RESAMPLE, M_TMAX, M_TRAVEL, M_VMAX, T_DT)
 from .neighbors import sort_by_cell
-
-# The last step's maxima lag one step behind: the step may grow by at most this factor.
-DT_GROWTH = 1.25
-
 
 @njit(cache=True)
 def choose_dt(c, monitor, remaining):
@@ -37,7 +33,7 @@ def choose_dt(c, monitor, remaining):
                  taken below its value on the rest lattice (K_LATTICE_*, the operator's
                  Fourier symbol at its largest), so particles just added are covered too.
     The reaction has no limit (integrated in closed form). The step grows by at most
-    DT_GROWTH per step; the last steps of an interval are shortened to reach it exactly."""
+    dt_growth per step (the maxima it reads are the last step's); the last steps of an interval are shortened to reach it exactly."""
     h = c[K_H]
     limits = np.full(6, np.inf)
     vmax = monitor[M_VMAX]
@@ -70,8 +66,8 @@ def choose_dt(c, monitor, remaining):
         dt = c[K_DTMAX]
         code = 6
     previous = monitor[T_DT]
-    if previous > 0.0 and dt > DT_GROWTH * previous:
-        dt = DT_GROWTH * previous
+    if previous > 0.0 and dt > c[K_DT_GROWTH] * previous:
+        dt = c[K_DT_GROWTH] * previous
         code = 9
     if c[K_DTFIXED] > 0.0:
         dt = c[K_DTFIXED]
@@ -87,14 +83,23 @@ def choose_dt(c, monitor, remaining):
 
 @njit(cache=True)
 def resampling_due(c, counters, monitor):
-    """Does the step about to run end with a resampling (physical model)? Every N steps (paper
-    5.2), and sooner once the fastest gas may have moved resample_travel_h support radii
-    since the last one, this step included (predicted from the last step's |v|max dt): the
-    ghost-air shell is rebuilt with each resampling and is h thick, so gas that moved farther
-    would have left its air behind, and the additions (one spacing out per resampling) would
-    lag a flame that grows faster. With the steps of the advective limit (C h a step) this
-    resamples about every other step; with short steps the N-step rule rules."""
-    if counters[C_SINCE_RESAMPLE] + 1 >= int(c[K_INTERVAL]):
+    """Does the step about to run end with a resampling (physical model)? If its end comes
+    nearer resample_period_s after the last one than the next step's would, or, with no
+    period, every N steps (paper 5.2); and sooner once the
+    fastest gas may have moved resample_travel_h support radii since the last one (predicted
+    from the last step's |v|max dt): the ghost-air shell is rebuilt with each resampling and
+    is h thick, so gas that moved farther would have left its air behind, and the additions
+    (one spacing out per resampling) would lag a flame that grows faster.
+    Why a period: the additions are the gas's supply of air, so the flame depends on how
+    often they come in time; by steps, a step half as long resampled twice as often and the
+    1.5 mm candle was some 20 % shorter at a quarter of the step (bench/time_step_error.py)."""
+    period = c[K_PERIOD]
+    if period > 0.0:
+        # the step whose end comes nearest the period (dt predicted by the last step's): the
+        # periods then average out right when the step is not much shorter than the period
+        if monitor[M_SINCE_RESAMPLE] + 1.5 * monitor[T_DT] >= period:
+            return True
+    elif counters[C_SINCE_RESAMPLE] + 1 >= int(c[K_INTERVAL]):
         return True
     reach = c[K_TRAVEL] * c[K_H]
     return reach > 0.0 and monitor[M_TRAVEL] + monitor[M_VMAX] * monitor[T_DT] >= reach
@@ -107,9 +112,11 @@ def count_resampling_cycle(counters, monitor, due, dt):
     if due:
         counters[C_SINCE_RESAMPLE] = 0
         monitor[M_TRAVEL] = 0.0
+        monitor[M_SINCE_RESAMPLE] = 0.0
     else:
         counters[C_SINCE_RESAMPLE] += 1
         monitor[M_TRAVEL] += monitor[M_VMAX] * dt
+        monitor[M_SINCE_RESAMPLE] += dt
 
 
 @njit(cache=True)
