@@ -2,7 +2,7 @@
 of steps that begin with some gas compressed (rho >= rho_0, the only gas the clamped pressure
 pushes, and so the steps the acoustic limit sets), by the step's place in the resampling cycle
 (the step that applies a resampling first), with the resampling's additions as shipped (the
-paper's points, every 5 steps), on the air lattice with the travel cadence
+paper's points, every 3.5 ms of simulated time), on the air lattice with the travel cadence
 (additions_on_lattice, resample_travel_h 1), and switched off (min_neighbors 1: no flame
 particle has fewer); and the limits that set the steps.
 
@@ -26,7 +26,7 @@ from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.particles import GAS  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
 
-VARIANTS = {"additions as shipped (the paper's, every 5 steps)": {},
+VARIANTS = {"additions as shipped (the paper's, every 3.5 ms)": {},
             "additions on the air lattice, resampling by travel": {
                 "additions_on_lattice": True, "resample_travel_h": 1.0},
             "additions off (min_neighbors 1)": {"min_neighbors": 1}}
