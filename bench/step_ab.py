@@ -13,7 +13,8 @@ neither build's cache is the other's), and keeps what the child measured:
   builds round differently (the sums run in another order), so their flames drift apart and
   the particle counts differ a little: the cost per particle-step is the figure to compare.
 Ratios are taken within a round (base cost / working-tree cost: above 1 the working tree is
-faster). Writes <out>/step_ab.txt.
+faster); for the candles also the wall time per simulated second, which counts the steps a
+simulated second takes as well as their cost. Writes <out>/step_ab.txt.
 """
 from __future__ import annotations
 
@@ -93,6 +94,11 @@ def cost(result: dict) -> float:
     return 1e-9 * result["ns_per_particle_step"]
 
 
+def per_sim_s_ratios(base: list, head: list) -> list:
+    """Base / head wall time per simulated second, round by round (candles)."""
+    return [x["wall_per_sim_s"] / y["wall_per_sim_s"] for x, y in zip(base, head)]
+
+
 def main(argv=None) -> int:
     a = side_by_side.parse_args(__doc__, 2, argv)
     if a.child:
@@ -123,7 +129,10 @@ def main(argv=None) -> int:
                     f"particle-step, {b[0]['particles']} particles), head "
                     f"{np.median([x['us_per_step'] for x in h]):.0f} us/step "
                     f"({np.median([x['ns_per_particle_step'] for x in h]):.0f} ns, "
-                    f"{h[0]['particles']})")
+                    f"{h[0]['particles']}); wall per simulated second base "
+                    f"{np.median([x['wall_per_sim_s'] for x in b]):.2f}, head "
+                    f"{np.median([x['wall_per_sim_s'] for x in h]):.2f} s, base/head per "
+                    f"round {', '.join(f'{x:.2f}' for x in per_sim_s_ratios(b, h))}")
         finite = all(x["finite"] for x in b + h)
         lines.append(f"  {name}: {what} (medians of {a.rounds} rounds); base/head per round "
                      f"{', '.join(f'{x:.2f}' for x in ratios)}; all finite: {finite}")

@@ -66,15 +66,20 @@ def test_acoustic_limit_only_while_pressure_acts():
         assert dt2 > dt
 
 
-def test_no_reaction_limit_and_growth_is_bounded():
-    p, c = _coefficients()
+@pytest.mark.parametrize("model, growth", [("paper", 1.25), ("physical", 2.0)])
+def test_no_reaction_limit_and_growth_is_bounded(model, growth):
+    """dt_growth bounds the step's growth: the paper model's 1.25x as before, the physical
+    model's 2x (its resampling goes by time, so a faster regrowth leaves the flame as it is)."""
+    p = ModelParameters.for_model(model)
+    c = coefficient_vector(p, lattice_mass(p))
     monitor = np.zeros(lay.M_COUNT)
     monitor[lay.M_TMAX] = 2000.0
     monitor[lay.M_RHO_MAX] = 0.5 * p.rest_density_kg_m3
     free, _ = choose_dt(c, monitor, 1.0)
     monitor[lay.T_DT] = 1e-5
     dt, code = choose_dt(c, monitor, 1.0)
-    assert dt == pytest.approx(1.25e-5) and lay.DT_LIMITS[code] == "growth"
+    assert p.dt_growth == growth
+    assert dt == pytest.approx(growth * 1e-5) and lay.DT_LIMITS[code] == "growth"
     assert free > 1e-4  # a hot, fuelled cloud: the reaction sets no limit
 
 

@@ -33,7 +33,8 @@ def choose_dt(c, monitor, remaining):
                  taken below its value on the rest lattice (K_LATTICE_*, the operator's
                  Fourier symbol at its largest), so particles just added are covered too.
     The reaction has no limit (integrated in closed form). The step grows by at most
-    dt_growth per step (the maxima it reads are the last step's); the last steps of an interval are shortened to reach it exactly."""
+    dt_growth per step (the maxima it reads are the last step's); the last steps of an
+    interval are shortened to reach it exactly."""
     h = c[K_H]
     limits = np.full(6, np.inf)
     vmax = monitor[M_VMAX]
@@ -83,16 +84,16 @@ def choose_dt(c, monitor, remaining):
 
 @njit(cache=True)
 def resampling_due(c, counters, monitor):
-    """Does the step about to run end with a resampling (physical model)? If its end comes
-    nearer resample_period_s after the last one than the next step's would, or, with no
-    period, every N steps (paper 5.2); and sooner once the
-    fastest gas may have moved resample_travel_h support radii since the last one (predicted
-    from the last step's |v|max dt): the ghost-air shell is rebuilt with each resampling and
-    is h thick, so gas that moved farther would have left its air behind, and the additions
-    (one spacing out per resampling) would lag a flame that grows faster.
-    Why a period: the additions are the gas's supply of air, so the flame depends on how
-    often they come in time; by steps, a step half as long resampled twice as often and the
-    1.5 mm candle was some 20 % shorter at a quarter of the step (bench/time_step_error.py)."""
+    """Does the step about to run end with a resampling (physical model)? Yes if its end comes
+    nearer resample_period_s after the last one than the next step's would (or, with no
+    period, every N steps: paper 5.2), and sooner once the fastest gas may have moved
+    resample_travel_h support radii since the last one (predicted from the last step's |v|max
+    dt): the ghost-air shell is rebuilt with each resampling and is h thick, so gas that moved
+    farther would have left its air behind, and the additions (one spacing out per
+    resampling) would lag a flame that grows faster.
+    Why a period: the additions are the gas's supply of air, so the flame depends on how often
+    they come in time; by steps, a shorter step resampled more often and the 1.5 mm candle was
+    some 20 % shorter at a quarter of the step (bench/time_step_error.py)."""
     period = c[K_PERIOD]
     if period > 0.0:
         # the step whose end comes nearest the period (dt predicted by the last step's): the
