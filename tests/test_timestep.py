@@ -97,18 +97,18 @@ def test_adaptive_step_keeps_diffusion_bounded_on_a_disordered_cloud():
 
 
 def test_resampling_comes_sooner_when_the_gas_travels_far():
-    """step.resampling_due: every N steps, and once the fastest gas may have moved
-    resample_travel_h support radii (the ghost shell's thickness) since the last resampling."""
+    """step.resampling_due: every N steps (or on the step ending nearest resample_period_s
+    after the last resampling), and once the fastest gas may have moved resample_travel_h
+    support radii (the ghost shell's thickness) since the last resampling."""
     from flame_sim.engine.step import count_resampling_cycle, resampling_due
 
-    def cycle(travel_h, speed_times_dt):
+    def cycle(travel_h, speed_times_dt, period_s=0.0, dt=1e-3):
         p = ModelParameters.for_model("physical", particle_spacing_m=0.003,
-                                      resample_interval_steps=5, resample_period_s=0.0,
+                                      resample_interval_steps=5, resample_period_s=period_s,
                                       resample_travel_h=travel_h)
         c = coefficient_vector(p, lattice_mass(p))
         counters = np.zeros(lay.C_COUNT, np.int64)
         monitor = np.zeros(lay.M_COUNT)
-        dt = 1e-3
         monitor[lay.M_VMAX] = speed_times_dt * p.support_radius_m / dt
         monitor[lay.T_DT] = dt
         due = []
@@ -120,6 +120,11 @@ def test_resampling_comes_sooner_when_the_gas_travels_far():
     assert cycle(0.0, 0.6) == [5, 10]          # the paper's rule: every 5th step
     assert cycle(1.0, 0.1) == [5, 10]          # slow gas: the step count rules
     assert cycle(1.0, 0.6) == [2, 4, 6, 8, 10]  # 0.6 h a step: due once 1.2 h >= h
+    # every 4 ms whatever the step (the step count is ignored), the travel rule still sooner
+    assert cycle(0.0, 0.6, period_s=4e-3) == [4, 8]
+    assert cycle(0.0, 0.6, period_s=4e-3, dt=2e-3) == [2, 4, 6, 8, 10]
+    assert cycle(0.0, 0.6, period_s=4.6e-3, dt=3e-3) == [2, 4, 6, 8, 10]  # 6 ms nearer than 3
+    assert cycle(1.0, 0.6, period_s=4e-3) == [2, 4, 6, 8, 10]
     assert cycle(1.0, 1.5) == list(range(1, 11))
 
 

@@ -17,6 +17,7 @@ from .layout import (C_ADDED, C_BUDGET_HITS, C_DELETED, C_N, C_PENDING, C_PROPOS
                      M_DIAG_VISC, M_RHO_MAX, M_SINCE_RESAMPLE, M_TMAX, M_TRAVEL, M_VMAX, T_DT)
 from .neighbors import sort_by_cell
 
+
 @njit(cache=True)
 def choose_dt(c, monitor, remaining):
     """The largest dt that every limit allows, times dt_safety; returns (dt, limit code of
@@ -96,8 +97,8 @@ def resampling_due(c, counters, monitor):
     some 20 % shorter at a quarter of the step (bench/time_step_error.py)."""
     period = c[K_PERIOD]
     if period > 0.0:
-        # the step whose end comes nearest the period (dt predicted by the last step's): the
-        # periods then average out right when the step is not much shorter than the period
+        # the step whose end comes nearest the period (dt predicted by the last step's), so
+        # the periods average right even when a step is a good part of one
         if monitor[M_SINCE_RESAMPLE] + 1.5 * monitor[T_DT] >= period:
             return True
     elif counters[C_SINCE_RESAMPLE] + 1 >= int(c[K_INTERVAL]):
