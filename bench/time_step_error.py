@@ -16,10 +16,13 @@ The dt -> 0 (or period -> 0) value of each observable is the intercept of a leas
 line through the runs against their mean step (period): a first-order error is linear in it;
 the shipped run's error is its distance from that intercept, as a fraction of it.
 
-    .venv/bin/python bench/time_step_error.py [--out bench/results] [--spacings 0.002 0.0015]
+    .venv/bin/python bench/time_step_error.py [--out bench/results] [--spacings 0.0015 0.002]
                                               [--window 4]
+    .venv/bin/python bench/time_step_error.py --periods-only --spacings 0.00125 0.001
 
 Output: time_step_error.csv, time_step_error.txt (and their meta). About 8 minutes here.
+--periods-only: the period series alone (with the shipped 3.5 ms) at each spacing, into
+time_step_error_periods.csv / .txt; about 8 minutes for 1.25 and 1 mm.
 """
 from __future__ import annotations
 
@@ -85,12 +88,47 @@ def errors(lines: list, shipped: dict, series: list, along: str, what: str):
                      f"error {100 * err:+.1f} %")
 
 
+def period_series(lines: list, spacing: float, window: float, shipped: dict) -> list:
+    periods = [run(spacing, window, period_s=p) for p in PERIODS_S]
+    lines.append(f"  {spacing * 1e3:g} mm, the shipped step, other resampling periods:")
+    lines += [describe(r) for r in periods]
+    errors(lines, shipped, [shipped, *periods], "resample_period_s", "period")
+    return periods
+
+
+def periods_only(out: Path, spacings: list, window: float) -> int:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    lines = [f"physical candle, resampling-period error ({window:g} s windows); load average "
+             f"at start {os.getloadavg()[0]:.2f}"]
+    for spacing in spacings:
+        shipped = run(spacing, window)
+        lines.append(f"  {spacing * 1e3:g} mm, shipped: " + describe(shipped).strip())
+        rows += [shipped, *period_series(lines, spacing, window, shipped)]
+    text = "\n".join(lines) + "\n"
+    print(text)
+    with open(out / "time_step_error_periods.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (out / "time_step_error_periods.txt").write_text(text)
+    stamp(out, "time_step_error_periods", [out / "time_step_error_periods.csv",
+                                           out / "time_step_error_periods.txt"], False,
+          {"spacings_m": spacings, "periods_s": list(PERIODS_S), "window_s": window},
+          scenes=["candle"])
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--spacings", type=float, nargs="+", default=[0.0015, 0.002])
     ap.add_argument("--window", type=float, default=4.0)
+    ap.add_argument("--periods-only", action="store_true",
+                    help="only the resampling periods at the shipped step, at each spacing")
     a = ap.parse_args(argv)
+    if a.periods_only:
+        return periods_only(Path(a.out), a.spacings, a.window)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -110,11 +148,7 @@ def main(argv=None) -> int:
         lines.append(f"  {spacing * 1e3:g} mm, resampling by steps (before the period):")
         lines += [describe(r) for r in old]
         errors(lines, old[0], old[1:], "mean_dt_s", "dt")
-        periods = [run(spacing, a.window, period_s=p) for p in PERIODS_S]
-        rows += periods
-        lines.append(f"  {spacing * 1e3:g} mm, the shipped step, other resampling periods:")
-        lines += [describe(r) for r in periods]
-        errors(lines, shipped, [shipped, *periods], "resample_period_s", "period")
+        rows += period_series(lines, spacing, a.window, shipped)
     text = "\n".join(lines) + "\n"
     print(text)
     with open(out / "time_step_error.csv", "w", newline="") as fh:
