@@ -37,7 +37,6 @@ def measure(spacing, steps, overrides):
     sim = Simulation(load_scene("candle", {"model": "physical", "particle_spacing_m": spacing,
                                            **overrides}))
     sim.advance(WARM_S)
-    interval = int(sim.params.resample_interval_steps)
     rho0 = sim.params.rest_density_kg_m3
     compressed = collections.Counter()
     seen = collections.Counter()
@@ -66,7 +65,7 @@ def measure(spacing, steps, overrides):
         if due:
             phase = 0
     per_s = steps / (sim.time - t0)
-    return interval, compressed, seen, limits, per_s
+    return compressed, seen, limits, per_s
 
 
 def main(argv=None) -> int:
@@ -80,7 +79,7 @@ def main(argv=None) -> int:
     lines = [f"physical candle at {a.spacing * 1e3:g} mm, {a.steps} steps after {WARM_S:g} s; "
              f"load average at start {os.getloadavg()[0]:.2f}"]
     for name, over in VARIANTS.items():
-        interval, compressed, seen, limits, per_s = measure(a.spacing, a.steps, over)
+        compressed, seen, limits, per_s = measure(a.spacing, a.steps, over)
         by_phase = ", ".join(f"{100 * compressed[k] / seen[k]:.0f} % of {seen[k]}"
                              for k in sorted(seen) if seen[k])
         total = 100 * sum(compressed.values()) / a.steps

@@ -134,7 +134,8 @@ def main(argv=None) -> int:
                     f"{np.median([x['wall_per_sim_s'] for x in h]):.2f} s, base/head per "
                     f"round {', '.join(f'{x:.2f}' for x in per_sim_s_ratios(b, h))}")
         finite = all(x["finite"] for x in b + h)
-        lines.append(f"  {name}: {what} (medians of {a.rounds} rounds); base/head per round "
+        lines.append(f"  {name}: {what} (medians of {a.rounds} rounds); base/head per "
+                     f"particle-step per round "
                      f"{', '.join(f'{x:.2f}' for x in ratios)}; all finite: {finite}")
     lines.append(f"load average at the end {os.getloadavg()[0]:.2f}")
     text = "\n".join(lines) + "\n"

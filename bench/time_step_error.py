@@ -96,6 +96,19 @@ def period_series(lines: list, spacing: float, window: float, shipped: dict) -> 
     return periods
 
 
+def write(out: Path, name: str, rows: list, lines: list, settings: dict):
+    """<name>.csv (one row per run), <name>.txt (the report, also printed) and their stamp."""
+    text = "\n".join(lines) + "\n"
+    print(text)
+    with open(out / f"{name}.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    (out / f"{name}.txt").write_text(text)
+    stamp(out, name, [out / f"{name}.csv", out / f"{name}.txt"], False, settings,
+          scenes=["candle"])
+
+
 def periods_only(out: Path, spacings: list, window: float) -> int:
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -105,17 +118,8 @@ def periods_only(out: Path, spacings: list, window: float) -> int:
         shipped = run(spacing, window)
         lines.append(f"  {spacing * 1e3:g} mm, shipped: " + describe(shipped).strip())
         rows += [shipped, *period_series(lines, spacing, window, shipped)]
-    text = "\n".join(lines) + "\n"
-    print(text)
-    with open(out / "time_step_error_periods.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    (out / "time_step_error_periods.txt").write_text(text)
-    stamp(out, "time_step_error_periods", [out / "time_step_error_periods.csv",
-                                           out / "time_step_error_periods.txt"], False,
-          {"spacings_m": spacings, "periods_s": list(PERIODS_S), "window_s": window},
-          scenes=["candle"])
+    write(out, "time_step_error_periods", rows, lines,
+          {"spacings_m": spacings, "periods_s": list(PERIODS_S), "window_s": window})
     return 0
 
 
@@ -149,16 +153,9 @@ def main(argv=None) -> int:
         lines += [describe(r) for r in old]
         errors(lines, old[0], old[1:], "mean_dt_s", "dt")
         rows += period_series(lines, spacing, a.window, shipped)
-    text = "\n".join(lines) + "\n"
-    print(text)
-    with open(out / "time_step_error.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    (out / "time_step_error.txt").write_text(text)
-    stamp(out, "time_step_error", [out / "time_step_error.csv", out / "time_step_error.txt"],
-          False, {"spacings_m": a.spacings, "caps_s": list(CAPS_S),
-                  "periods_s": list(PERIODS_S), "window_s": a.window}, scenes=["candle"])
+    write(out, "time_step_error", rows, lines,
+          {"spacings_m": a.spacings, "caps_s": list(CAPS_S), "periods_s": list(PERIODS_S),
+           "window_s": a.window})
     return 0
 
 
