@@ -36,6 +36,18 @@ def test_a_compiled_and_a_cached_engine_give_the_same_flame(tmp_path):
         digests.append(run.stdout.split()[-1])
     assert any((tmp_path / "numba_cache").rglob("*.nbc"))  # the second run loaded a cache
     assert digests[0] == digests[1]
+    # an edit of any engine source drops the whole cache (a cached caller embeds the callees
+    # it inlined from other files): a stamp that no longer matches the sources must leave no
+    # cached function behind, in the engine's folder and in models/ alike
+    folders = {p.parent.name.split("_")[0] for p in (tmp_path / "numba_cache").rglob("*.nbc")}
+    assert {"engine", "models"} <= folders, folders
+    (stamp,) = (tmp_path / "numba_cache").glob("*engine_sources.sha256")
+    stamp.write_text("the digest of older sources")
+    run = subprocess.run([sys.executable, "-c", "import flame_sim.engine"], env=env,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert not list((tmp_path / "numba_cache").rglob("*.nbc"))
+    assert stamp.read_text() != "the digest of older sources"
 
 
 if __name__ == "__main__":

@@ -9,6 +9,8 @@ import hashlib
 import os
 from pathlib import Path
 
+from numba.core.caching import UserProvidedCacheLocator
+
 from .threads import PARALLEL
 
 _PACKAGE = Path(__file__).resolve().parent
@@ -28,9 +30,13 @@ def _cache_dirs():
         return [cache, _PACKAGE / "models" / "__pycache__"], cache / _STAMP
     root = Path(root)
     tag = hashlib.sha1(str(_PACKAGE).encode()).hexdigest()[:12]
-    dirs = [d for d in root.rglob("*") if d.is_dir() and "flame_sim" in str(d)]
-    dirs.append(root / str(_PACKAGE).lstrip(os.sep))
-    return dirs, root / f"{_PACKAGE.name}_{tag}_{_STAMP}"
+    # numba's own name for each source folder's cache (numba 0.68: <folder>_<sha1 of its
+    # path>, e.g. engine_1b65..., models_28e1...); matching "flame_sim" in the path missed
+    # them once the engine moved into flame_sim/engine/, and stale callers ran old callees
+    dirs = {root / UserProvidedCacheLocator.get_suitable_cache_subpath(str(_PACKAGE / name))
+            for name in _COMPILED}
+    dirs.add(root / str(_PACKAGE).lstrip(os.sep))
+    return sorted(dirs), root / f"{_PACKAGE.name}_{tag}_{_STAMP}"
 
 
 def ensure_consistent_cache():
