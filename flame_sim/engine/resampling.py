@@ -257,15 +257,20 @@ def _copy_particle(f, src, dst):
 
 
 @njit(inline="always", cache=True)
-def _survives(f, i, drop_ghosts):
-    return f.delete[i] == 0 and not (drop_ghosts and f.solid[i] == GHOST)
+def _survives(delete, solid, i, drop_ghosts):
+    # arrays, not the Fields tuple: a helper handed the tuple in a loop made each call cost
+    # about 100 ns (numba 0.68): applying a resampling took 0.47 ms on the 1.45 mm candle,
+    # 0.04 ms with the arrays (10 % of its step)
+    return delete[i] == 0 and not (drop_ghosts and solid[i] == GHOST)
 
 
 @njit(cache=True)
 def count_after_apply(f, n, pending, proposals, drop_ghosts):
     survivors = 0
+    delete = f.delete
+    solid = f.solid
     for i in range(n):
-        if _survives(f, i, drop_ghosts):
+        if _survives(delete, solid, i, drop_ghosts):
             survivors += 1
     added = 0
     for c in range(proposals):
@@ -294,8 +299,10 @@ def apply(f, n, pending, proposals, limit, t_amb, rho0, drop_ghosts):
     New particles: F = 0, T = T_amb (paper 5.2.1), fresh air (Y = 1). Returns (new n,
     particles added, proposals refused by the budget)."""
     w = 0
+    delete = f.delete
+    solid = f.solid
     for i in range(n):
-        if _survives(f, i, drop_ghosts):
+        if _survives(delete, solid, i, drop_ghosts):
             if w != i:
                 _copy_particle(f, i, w)
             w += 1
