@@ -26,7 +26,7 @@ setup(
     entry_points={
         "console_scripts": [
             "flame-sim = flame_sim.cli:main",
-            "flame_sim_node = flame_sim.ros.node:main",
+            "flame_sim_node = flame_sim.ros.command:main",
             "plate_driver = launch_scripts.plate_driver:main",
             "wind_gust = launch_scripts.wind_gust:main",
             "flame-sim-launch = launch_scripts.launcher:main",

@@ -196,11 +196,17 @@ def service_rtt(sub, count):
     return rtts
 
 
-def bench_node(duration, domain, rate_hz=30.0, extra=()):
-    """The node on the candle, publishing at rate_hz (extra: more `-p name:=value`)."""
+def _median_of(diags, key):
+    values = [float(d[key]) for d in diags if key in d]
+    return float(np.median(values)) if values else float("nan")
+
+
+def bench_node(duration, domain, rate_hz=30.0, extra=(), env_extra=None):
+    """The node on the candle, publishing at rate_hz (extra: more `-p name:=value`; env_extra:
+    more environment, e.g. the engine's threads)."""
     from diagnostic_msgs.msg import DiagnosticArray
     log = tempfile.mktemp(suffix=".lat")
-    env = env_for(domain)
+    env = {**env_for(domain), **(env_extra or {})}
     env["FLAME_SIM_LATENCY_LOG"] = log
     sub = Subscriber(domain)
     diags = []
@@ -246,6 +252,12 @@ def bench_node(duration, domain, rate_hz=30.0, extra=()):
                 / (window[-1][0] - window[0][0]) if len(window) > 1 else 0.0,
                 "clouds_per_s": frames / wall,
                 "step_time_ms": float(last[-1]["step_time_ms"]) if last else float("nan"),
+                # gas and solids (the particle budget's count) and ghost air, and how often the
+                # thread chooser had the steps on two threads
+                "particles": _median_of(last, "particles"),
+                "ghost_particles": _median_of(last, "ghost_particles"),
+                "two_thread_fraction": float(np.mean([int(d.get("threads", 1)) > 1
+                                                      for d in last])) if last else 0.0,
                 "falling_behind_fraction": float(np.mean(behind)) if behind else float("nan"),
                 "service_rtt_ms_p50": percentile(rtts, 50),
                 "service_rtt_ms_p99": percentile(rtts, 99),
@@ -253,31 +265,47 @@ def bench_node(duration, domain, rate_hz=30.0, extra=()):
     }
 
 
-# (model, variant, parameter overrides as the node and the YAML spell them)
+# Two engine threads under OpenMP (engine/threads.py; the chooser's rule, `measure`), in a
+# numba cache of their own (the serial and parallel builds would drop each other's).
+TWO_THREADS = {"FLAME_SIM_THREADS": "2", "NUMBA_THREADING_LAYER": "omp",
+               "NUMBA_CACHE_DIR": str(Path(tempfile.gettempdir()) / "flame_sim_bench_node_t2")}
+
+# (scene, model, variant, parameter overrides as the node and the YAML spell them, engine
+# environment, requested real-time factor, spacing): the node can give at most what is
+# requested, so the margin over real time is measured by asking for 2
 PAPER_RESOLUTION_VARIANTS = (
-    ("paper", "default", {}),
-    ("physical", "default", {}),
-    ("physical", "additions on the air lattice",
-     {"additions_on_lattice": "true", "resample_travel_h": "1.0"}),
+    ("candle", "paper", "default", {}, {}, 1.0, 0.00145),
+    ("candle", "physical", "default", {}, {}, 1.0, 0.00145),
+    ("candle", "physical", "two threads (OpenMP)", {}, TWO_THREADS, 1.0, 0.00145),
+    ("candle", "physical", "two threads (OpenMP), 2x real time requested", {}, TWO_THREADS,
+     2.0, 0.00145),
+    ("candle", "physical", "one thread, 2x real time requested", {}, {}, 2.0, 0.00145),
+    ("merge", "physical", "two threads (OpenMP)", {}, TWO_THREADS, 1.0, 0.0015),
+    ("merge", "physical", "two threads (OpenMP)", {}, TWO_THREADS, 1.0, 0.002),
+    ("candle", "physical", "additions on the air lattice",
+     {"additions_on_lattice": "true", "resample_travel_h": "1.0"}, {}, 1.0, 0.00145),
 )
 
 
-def bench_paper_resolution(duration, domain, spacing=0.00145):
-    """Issue 9's case: the candle at the paper's resolution (1.45 mm, about 2,800 particles),
-    each model, the node publishing at 30 Hz and recording MCAP, with its cameras and probes
-    (the default) and without them; the achieved real-time factor (1 requested: it is the most
-    the node can give), beside the engine alone (`flame-sim run`, no node) just before."""
+def bench_paper_resolution(duration, domain):
+    """Issue 9's cases: the candle at the paper's resolution (1.45 mm, about 2,800 particles)
+    and the merge (about 5,000), each model, the node publishing at 30 Hz and recording MCAP,
+    with its cameras and probes (the default) and without them; the achieved real-time factor
+    (at most the requested one), beside the engine alone (`flame-sim run`, no node, same
+    threads) just before."""
     rows = []
-    for model, variant, over in PAPER_RESOLUTION_VARIANTS:
-        headless = headless_rtf(duration / 2, model, spacing, over)
+    for scene, model, variant, over, env, requested, spacing in PAPER_RESOLUTION_VARIANTS:
+        headless = headless_rtf(duration / 2, model, spacing, over, scene, env)
         for sensors in (True, False):
             with tempfile.TemporaryDirectory() as tmp:
-                mcap = Path(tmp) / "candle.mcap"
+                mcap = Path(tmp) / f"{scene}.mcap"
                 r = bench_node(duration, domain, extra=(
-                    f"model:={model}", f"particle_spacing_m:={spacing}", f"mcap_path:={mcap}",
+                    f"scene:={scene}", f"model:={model}", f"particle_spacing_m:={spacing}",
+                    f"mcap_path:={mcap}", f"real_time_factor:={requested}",
                     f"sensors_enabled:={'true' if sensors else 'false'}",
-                    *[f"{k}:={v}" for k, v in over.items()]))["rtf"]
-                r.update({"model": model, "variant": variant, "particle_spacing_m": spacing,
+                    *[f"{k}:={v}" for k, v in over.items()]), env_extra=env)["rtf"]
+                r.update({"scene": scene, "model": model, "variant": variant,
+                          "particle_spacing_m": spacing, "requested_rtf": requested,
                           "sensors": sensors, "headless_rtf": headless,
                           "mcap_bytes": mcap.stat().st_size if mcap.exists() else 0})
                 rows.append(r)
@@ -285,11 +313,11 @@ def bench_paper_resolution(duration, domain, spacing=0.00145):
     return rows
 
 
-def headless_rtf(duration, model=None, spacing=None, over=None):
-    """The engine alone (`flame-sim run`, no node, no recording) on the candle."""
+def headless_rtf(duration, model=None, spacing=None, over=None, scene="candle", env=None):
+    """The engine alone (`flame-sim run`, no node, no recording) on the candle (or `scene`)."""
     import json
     with tempfile.TemporaryDirectory() as tmp:
-        args = [sys.executable, "-m", "flame_sim.cli", "run", "--scene", "candle",
+        args = [sys.executable, "-m", "flame_sim.cli", "run", "--scene", scene,
                 "--duration", str(duration), "--json"]
         if model is not None:
             args += ["--model", model]
@@ -299,8 +327,8 @@ def headless_rtf(duration, model=None, spacing=None, over=None):
             config = Path(tmp) / "parameters.yaml"
             config.write_text("".join(f"{k}: {v}\n" for k, v in values.items()))
             args += ["--config", str(config)]
-        out = subprocess.run(args, env=env_for(1), cwd=REPO, capture_output=True, text=True,
-                             check=True)
+        out = subprocess.run(args, env={**env_for(1), **(env or {})}, cwd=REPO,
+                             capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().split("\n")[-1])["real_time_factor"]
 
 
@@ -377,18 +405,22 @@ def main(argv=None):
         f"falling_behind in {100 * rtf['falling_behind_fraction']:.0f} % of diagnostics",
         f"  ~/pause service round trip while simulating: p50 {rtf['service_rtt_ms_p50']:.2f} ms, "
         f"p99 {rtf['service_rtt_ms_p99']:.2f} ms, max {rtf['service_rtt_ms_max']:.2f} ms",
-        "candle at 1.45 mm (the paper's resolution), 30 Hz, MCAP recording, real_time_factor 1 "
-        "requested:",
+        "the paper's resolution (candle 1.45 mm), 30 Hz, MCAP recording, real_time_factor 1 "
+        "requested unless said:",
     ]
     for r in fine:
         variant = "" if r["variant"] == "default" else f" ({r['variant']})"
-        lines.append(f"  {r['model']} model{variant}, "
+        lines.append(f"  {r['scene']} at {1e3 * r['particle_spacing_m']:g} mm, "
+                     f"{r['model']} model{variant}, "
                      f"{'with' if r['sensors'] else 'without'} cameras "
                      f"and probes: achieved real-time factor "
                      f"{r['achieved_rtf_diagnostics']:.3f} (diagnostics), "
                      f"{r['achieved_rtf_from_stamps']:.3f} (stamps); step "
-                     f"{r['step_time_ms']:.2f} ms; MCAP {r['mcap_bytes']} bytes; the engine "
-                     f"alone {r['headless_rtf']:.3f}")
+                     f"{r['step_time_ms']:.2f} ms; {r['particles']:.0f} particles + "
+                     f"{r['ghost_particles']:.0f} ghost air; two threads in "
+                     f"{100 * r['two_thread_fraction']:.0f} % of diagnostics; MCAP "
+                     f"{r['mcap_bytes']} bytes; the engine alone {r['headless_rtf']:.3f}"
+                     + (f"; {r['requested_rtf']:g}x requested" if r['requested_rtf'] != 1 else ""))
     (out / "node_summary.txt").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     stamp_results(out, "bench_node", [out / n for n in ("node_build.csv", "node_latency.csv",

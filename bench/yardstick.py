@@ -179,8 +179,11 @@ class BusyCore:
         self.proc.wait()
 
 
-# (layer, threads, rule): one thread; two on every step; two where the chooser finds they pay
-CANDLE_MODES = (("workqueue", 1, "fixed"), ("workqueue", 2, "fixed"), ("workqueue", 2, "measure"))
+# (layer, threads, rule): one thread; two on every step; two where the chooser finds they pay;
+# each two-thread case under both layers (on the physical candle workqueue's two threads lost
+# to one while OpenMP's won: the layer decides as much as the count)
+CANDLE_MODES = (("workqueue", 1, "fixed"), ("workqueue", 2, "fixed"), ("workqueue", 2, "measure"),
+                ("omp", 2, "fixed"), ("omp", 2, "measure"))
 
 
 def run_candles(quick: bool = False):

@@ -14,7 +14,7 @@ PACKAGE = "flame_sim"
 
 # executable (setup.py console_scripts) -> module run by the plain launcher (python -m ...)
 MODULES = {
-    "flame_sim_node": "flame_sim.ros.node",
+    "flame_sim_node": "flame_sim.ros.command",
     "plate_driver": "launch_scripts.plate_driver",
     "wind_gust": "launch_scripts.wind_gust",
 }

@@ -9,6 +9,7 @@ import hashlib
 import os
 from pathlib import Path
 
+import numba
 from numba.core.caching import UserProvidedCacheLocator
 
 from .threads import PARALLEL
@@ -24,7 +25,7 @@ _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resamplin
 def _cache_dirs():
     """(directories numba may cache this package in, the stamp file). Beside the sources, or
     under NUMBA_CACHE_DIR in a folder named after the package (numba 0.68: flame_sim_<hash>)."""
-    root = os.environ.get("NUMBA_CACHE_DIR")
+    root = numba.config.CACHE_DIR  # NUMBA_CACHE_DIR, or the parallel build's (threads.py)
     if not root:
         cache = _PACKAGE / "__pycache__"
         return [cache, _PACKAGE / "models" / "__pycache__"], cache / _STAMP

@@ -36,10 +36,20 @@ PARALLEL = ENGINE_THREADS > 1
 PARALLEL_MIN_PARTICLES = int(os.environ.get("FLAME_SIM_PARALLEL_MIN", "2000"))
 THREAD_RULE = os.environ.get("FLAME_SIM_THREAD_RULE", "measure")
 
+# Where the parallel build caches its compiled kernels when NUMBA_CACHE_DIR is not set: apart
+# from the serial build's (beside the sources), since the cache is stamped with the build and
+# each build would otherwise drop the other's (engine/_numba_cache.py): a node on two threads
+# and a one-thread `flame-sim run` would each recompile after the other.
+PARALLEL_CACHE_DIR = os.path.join(os.environ.get("XDG_CACHE_HOME")
+                                  or os.path.join(os.path.expanduser("~"), ".cache"),
+                                  "flame_sim", "numba-parallel")
+
 if PARALLEL:
     os.environ.setdefault("OMP_WAIT_POLICY", "passive")  # read when libgomp loads, later
     if not os.environ.get("NUMBA_THREADING_LAYER"):
         numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+    if not numba.config.CACHE_DIR:  # read as each kernel is decorated, after this import
+        numba.config.CACHE_DIR = PARALLEL_CACHE_DIR
 
 
 class ThreadChooser:
