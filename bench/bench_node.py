@@ -274,9 +274,11 @@ TWO_THREADS = {"FLAME_SIM_THREADS": "2", "NUMBA_THREADING_LAYER": "omp",
 # environment, requested real-time factor, spacing): the node can give at most what is
 # requested, so the margin over real time is measured by asking for 2
 PAPER_RESOLUTION_VARIANTS = (
-    ("candle", "paper", "default", {}, {}, 1.0, 0.00145),
-    ("candle", "physical", "default", {}, {}, 1.0, 0.00145),
-    ("candle", "physical", "two threads (OpenMP)", {}, TWO_THREADS, 1.0, 0.00145),
+    ("candle", "paper", "one thread", {}, {}, 1.0, 0.00145),
+    ("candle", "physical", "one thread", {}, {}, 1.0, 0.00145),
+    ("candle", "physical", "two threads (OpenMP), the flame_sim_node default", {}, TWO_THREADS,
+     1.0, 0.00145),
+    ("candle", "paper", "two threads (OpenMP)", {}, TWO_THREADS, 1.0, 0.00145),
     ("candle", "physical", "two threads (OpenMP), 2x real time requested", {}, TWO_THREADS,
      2.0, 0.00145),
     ("candle", "physical", "one thread, 2x real time requested", {}, {}, 2.0, 0.00145),
