@@ -418,9 +418,9 @@ def main(argv=None):
                      f"and probes: achieved real-time factor "
                      f"{r['achieved_rtf_diagnostics']:.3f} (diagnostics), "
                      f"{r['achieved_rtf_from_stamps']:.3f} (stamps); step "
-                     f"{r['step_time_ms']:.2f} ms; {r['particles']:.0f} particles + "
-                     f"{r['ghost_particles']:.0f} ghost air; two threads in "
-                     f"{100 * r['two_thread_fraction']:.0f} % of diagnostics; MCAP "
+                     f"{r['step_time_ms']:.2f} ms; {r['particles']:.0f} gas and solid "
+                     f"particles + {r['ghost_particles']:.0f} ghost air; the steps on two "
+                     f"threads in {100 * r['two_thread_fraction']:.0f} % of diagnostics; MCAP "
                      f"{r['mcap_bytes']} bytes; the engine alone {r['headless_rtf']:.3f}"
                      + (f"; {r['requested_rtf']:g}x requested" if r['requested_rtf'] != 1 else ""))
     (out / "node_summary.txt").write_text("\n".join(lines) + "\n")

@@ -9,9 +9,10 @@ from .stamps import make_header
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 
 # keys of Simulation.statistics() shown by default, in this order
-DEFAULT_KEYS = ("particles", "flame_particles", "gas_particles", "solid_particles", "dt_s",
-                "dt_limit", "sim_time_s", "steps", "budget_hits", "flame_height_m",
-                "max_temperature_k", "heat_release_w", "finite")
+DEFAULT_KEYS = ("particles", "flame_particles", "gas_particles", "solid_particles",
+                "ghost_particles", "dt_s", "dt_limit", "threads", "sim_time_s", "steps",
+                "budget_hits", "flame_height_m", "max_temperature_k", "heat_release_w",
+                "finite")
 
 
 def _level_byte(level) -> bytes:

@@ -124,9 +124,13 @@ def test_diagnostics(env):
     diag = env.probe.wait_for(lambda: env.probe.diagnostics and env.probe.diagnostics[-1]
                               .get("/flame_sim: simulation"), 10.0, "/diagnostics")
     for key in ("particles", "flame_particles", "step_time_ms", "dt_s", "real_time_factor",
-                "budget_hits", "falling_behind", "requested_real_time_factor"):
+                "budget_hits", "falling_behind", "requested_real_time_factor", "threads",
+                "ghost_particles"):
         assert key in diag, key
     assert int(diag["particles"]) > int(diag["flame_particles"]) > 0
+    # this test's node runs `python -m flame_sim.ros.node` on one thread; the paper model of
+    # the default scene has no ghost air
+    assert int(diag["threads"]) == 1 and int(diag["ghost_particles"]) == 0
     assert float(diag["step_time_ms"]) > 0 and float(diag["dt_s"]) > 0
     behind = diag["falling_behind"] == "true"
     # it says so, at WARN, when it cannot keep real time (this machine usually cannot)
