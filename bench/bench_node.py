@@ -411,9 +411,8 @@ def main(argv=None):
         "requested unless said:",
     ]
     for r in fine:
-        variant = "" if r["variant"] == "default" else f" ({r['variant']})"
         lines.append(f"  {r['scene']} at {1e3 * r['particle_spacing_m']:g} mm, "
-                     f"{r['model']} model{variant}, "
+                     f"{r['model']} model ({r['variant']}), "
                      f"{'with' if r['sensors'] else 'without'} cameras "
                      f"and probes: achieved real-time factor "
                      f"{r['achieved_rtf_diagnostics']:.3f} (diagnostics), "

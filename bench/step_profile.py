@@ -145,7 +145,8 @@ def main(argv=None) -> int:
              f"average {os.getloadavg()[0]:.2f}",
              f"{r['steps']} steps in {r['wall_s']:.3f} s of wall time: "
              f"{1e6 * r['wall_s'] / r['steps']:.0f} us a step"]
-    lines += [f"  {name:34s} {us:7.1f} us a step  {share:5.1f} %" for name, us, share in r["parts"]]
+    lines += [f"  {name:34s} {us:7.1f} us a step  {share:5.1f} %"
+              for name, us, share in r["parts"]]
     text = "\n".join(lines) + "\n"
     print(text)
     (out / "step_profile.txt").write_text(text)

@@ -24,7 +24,8 @@ _COMPILED = ("kernels.py", "neighbors.py", "sph.py", "combustion.py", "resamplin
 
 def _cache_dirs():
     """(directories numba may cache this package in, the stamp file). Beside the sources, or
-    under NUMBA_CACHE_DIR in a folder named after the package (numba 0.68: flame_sim_<hash>)."""
+    under numba's cache directory (NUMBA_CACHE_DIR, or the parallel build's: threads.py) in
+    one folder per source folder, named as numba names it."""
     root = numba.config.CACHE_DIR  # NUMBA_CACHE_DIR, or the parallel build's (threads.py)
     if not root:
         cache = _PACKAGE / "__pycache__"

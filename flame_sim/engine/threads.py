@@ -2,19 +2,19 @@
 steps chosen by measurement.
 
 One by default (`flame_sim_node` sets two: ros/command.py), and then the kernels are compiled
-without `parallel` and no thread pool starts. FLAME_SIM_THREADS=N (N > 1) compiles the density and force passes parallel: each is one parallel
-region a step whose particles are cut into chunks of equal cost that the threads claim in turn
-(engine/models/paper.py, `claim_chunk`), so a thread held up by other load costs the pass one
-chunk, not a fixed half.
+without `parallel` and no thread pool starts. FLAME_SIM_THREADS=N (N > 1) compiles the density
+and force passes parallel: each is one parallel region a step whose particles are cut into
+chunks of equal cost that the threads claim in turn (engine/models/paper.py, `claim_chunk`), so
+a thread held up by other load costs the pass one chunk, not a fixed half.
 
 Whether N threads beat one depends on the load as much as on the size (issue 9: a robot's graph
 is never idle). Measured on the physical candle at 1.45 mm (3,000 particles with the ghost air,
 2 cores, bench/results/peers_candle.csv, engine 217fa53): two OpenMP threads 1.14-1.43x of one
 on an idle machine, 0.80-0.90x with the other core busy (workqueue's two: 0.88-0.97x and
-0.72-0.78x). So no particle count is right for both, and ThreadChooser
-measures instead: it runs slices of steps on each count in turn, keeps the one with the lower
-wall time per particle-step, and tries the other again every few seconds of wall time, so a
-change of load moves it. Below PARALLEL_MIN_PARTICLES particles (gas, solids and ghost air;
+0.72-0.78x). So no particle count is right for both, and ThreadChooser measures instead: it
+runs slices of steps on each count in turn, keeps the one with the lower wall time per
+particle-step, and tries the other again every few seconds of wall time, so a change of load
+moves it. Below PARALLEL_MIN_PARTICLES particles (gas, solids and ghost air;
 FLAME_SIM_PARALLEL_MIN) a step always runs on one thread and nothing is tried.
 FLAME_SIM_THREAD_RULE=fixed uses all N above that floor, without measuring (the raw kernels'
 benchmarks).
