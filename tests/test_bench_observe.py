@@ -33,7 +33,9 @@ def test_candle_read_outs_are_in_the_wick_frame_and_the_image_keeps_the_light():
     assert abs(ax) < 1e-9 and abs(ay) < 1e-9
     wick_top = sim.solid_positions("wick")[:, 2].max()
     assert z0 == pytest.approx(wick_top)
-    sim.advance(0.3)
+    # 0.1 s: the flame stands on the wick and the start-up thermal has not yet risen to the
+    # profile's top (by 0.2 s it has; later, puffs of hot gas pass it now and then)
+    sim.advance(0.1)
     obs = observe.Observer(sim, observe.FAMILIES["candle"])
     s = obs.sample()
     xf, T, _ = sim.flame_particles()

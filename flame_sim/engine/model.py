@@ -114,6 +114,12 @@ class ModelParameters:
                                     "spacing out, so it adds no compression and the step "
                                     "grows 3x; off by default: the flame height then no "
                                     "longer converges (README, 'Time step')")
+    addition_clearance: float = _p(0.6, "d", "an addition is dropped if a gas or solid "
+                                   "particle, or an earlier addition, is closer than this many "
+                                   "spacings (paper model: the first version's 0.6, read where "
+                                   "the particles were before the step; physical model: 0.8, "
+                                   "where the step left them, bench/addition_clearance.py)",
+                                   0.1, 2.0)
     min_neighbors: int = _p(20, "1", "N_min: flame particles with fewer neighbours get a new "
                             "particle along their outward normal", 1, 200)
     max_particles: int = _p(20000, "1", "particle budget; additions never exceed it", 16,
@@ -181,7 +187,10 @@ MODEL_DEFAULTS = {
                  "resample_period_s": 0.0035,
                  # with the cadence in time, the step may regrow faster after the additions'
                  # compression without changing the flame (bench/time_step_error.py)
-                 "dt_growth": 2.0},
+                 "dt_growth": 2.0,
+                 # 0.6 d left gas compressed after most resamplings, holding the step to the
+                 # acoustic limit; from 0.8 d that is nearly gone (bench/addition_clearance.py)
+                 "addition_clearance": 0.8},
 }
 # issue 8: the physical model is the default; `model: paper` keeps the paper's as published
 DEFAULT_MODEL = "physical"

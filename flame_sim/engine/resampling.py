@@ -14,9 +14,6 @@ from .combustion import is_flame
 from .neighbors import cell_hash, cell_of, range_index, row_first_bucket, row_ranges, sort_by_cell
 from .particles import GAS, GHOST
 
-# A proposal closer than this fraction of the spacing to a particle or an earlier proposal is
-# a near-duplicate and is dropped.
-DEDUPE_FRACTION = 0.6
 _FALLBACK_DIRS = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
                            [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 
@@ -120,26 +117,29 @@ def _outward_candidates(f, n, spacing, min_neighbors, t_ignite, f_min, step, cap
 
 @njit(cache=True)
 def propose_additions(f, s, n, cell, bucket_start, layout, spacing, min_neighbors, t_ignite,
-                      f_min, step, pending):
+                      f_min, step, pending, positions, clearance):
     """5.2.1: around each flame particle (solids included) with fewer than N_min gas or solid
     neighbours, one new particle one diameter out along the outward normal: x_i - d n_i/|n_i|,
-    with v_i. A proposal near an existing particle or an earlier proposal is dropped. A flame
-    particle with no neighbour has no normal: it gets a fixed direction, cycling per step.
-    `f` is the state after the step, `s` (with the grid) the sorted state the step read."""
-    dedupe = DEDUPE_FRACTION * spacing
-    dedupe2 = dedupe * dedupe
+    with v_i. A proposal within `clearance` of a gas or solid particle at `positions` (in the
+    grid's sorted order), or of an earlier proposal, is dropped. A flame particle with no
+    neighbour has no normal: it gets a fixed direction, cycling per step.
+    `f` is the state after the step (in the grid's sorted order), `s` (with the grid) the
+    sorted state the step read. The paper model checks s.x, where the particles were before
+    the step, a v dt (up to C h) behind the candidate, which is made from f; the physical model
+    checks f.x, where they are."""
+    dedupe2 = clearance * clearance
     index, point = _outward_candidates(f, n, spacing, min_neighbors, t_ignite, f_min, step,
                                        pending.x.shape[0])
     count = 0
     for k in range(index.shape[0]):
         i = index[k]
         c0, c1, c2 = point[k, 0], point[k, 1], point[k, 2]
-        # the sorted state the step read, around particle i (the candidate is within h)
-        if not _material_near(s.x, s.solid, cell[i, 0], cell[i, 1], cell[i, 2], bucket_start,
-                              layout, c0, c1, c2, dedupe2):
+        # around particle i's cell of the grid (the candidate is within h of it)
+        if not _material_near(positions, s.solid, cell[i, 0], cell[i, 1], cell[i, 2],
+                              bucket_start, layout, c0, c1, c2, dedupe2):
             _record(pending, count, c0, c1, c2, f, i)
             count += 1
-    _drop_mutual_duplicates(pending, count, dedupe)
+    _drop_mutual_duplicates(pending, count, clearance)
     return count
 
 

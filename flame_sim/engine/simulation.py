@@ -85,6 +85,7 @@ _COEFFICIENT_FIELDS = {
     lay.K_TRAVEL: "resample_travel_h",
     lay.K_PERIOD: "resample_period_s",
     lay.K_ADD_ON_LATTICE: "additions_on_lattice",
+    lay.K_CLEARANCE: "addition_clearance",
     lay.K_RESAMPLE: "resampling_enabled",
     lay.K_TAU: "wind_relaxation_time_s",
     lay.K_CFL: "cfl_number",

@@ -20,14 +20,14 @@ from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffu
                           is_flame, laplacian_weight, paper_reaction_burnt,
                           wind_relaxation_factor)
 from ..kernels import grad_poly6_factor, poly6
-from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K_CLAMP, K_CP,
-                      K_FMIN, K_GRAD_POLY6, K_GRAD_SPIKY, K_H, K_INTERVAL, K_KCF, K_KF, K_KH,
-                      K_KPT, K_KRS, K_LAPL_VISC, K_LAPLACIAN, K_MASS, K_MU, K_NMIN, K_POLY6,
-                      K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS, K_TAMB, K_TAU, K_TIGNITE,
-                      K_WX, K_WY, K_WZ, L_FUEL_FROM_SOLIDS, L_HEAT_FROM_SOLIDS,
-                      L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC,
-                      M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
-                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
+from ..layout import (C_DT_LIMIT, C_N, C_PENDING, C_PROPOSALS, C_STEPS, K_BUO, K_CLAMP,
+                      K_CLEARANCE, K_CP, K_FMIN, K_GRAD_POLY6, K_GRAD_SPIKY, K_H, K_INTERVAL,
+                      K_KCF, K_KF, K_KH, K_KPT, K_KRS, K_LAPL_VISC, K_LAPLACIAN, K_MASS, K_MU,
+                      K_NMIN, K_POLY6, K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS, K_TAMB, K_TAU,
+                      K_TIGNITE, K_WX, K_WY, K_WZ, L_FUEL_FROM_SOLIDS, L_HEAT_FROM_SOLIDS,
+                      L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX,
+                      M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS, STATUS_NEED_CAPACITY, T_DT,
+                      T_NOW)
 from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
                          row_first_bucket, row_ranges)
 from ..particles import GAS
@@ -467,7 +467,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
             resampling.mark_deletions(f, n, math.inf, c[K_TIGNITE])
             counters[C_PROPOSALS] = resampling.propose_additions(
                 f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
-                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+                c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending, s.x,
+                c[K_CLEARANCE] * c[K_SPACING])
             counters[C_PENDING] = 1
     return STATUS_MAX_STEPS
 

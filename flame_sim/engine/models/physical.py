@@ -31,15 +31,15 @@ from ..emission import emit_fuel_vapour
 from ..ghost_air import BLOCK_FRACTION, regenerate_ghosts
 from ..kernels import grad_poly6_factor, poly6
 from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N, C_PENDING,
-                      C_PROPOSALS, C_STEPS, K_ADD_ON_LATTICE, K_BURN, K_CLAMP, K_CP, K_FMIN,
-                      K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H, K_HEAT_PER_FUEL,
-                      K_KF, K_KH, K_LAPL_VISC, K_LAPLACIAN, K_LIMIT, K_MASS, K_MU, K_NMIN,
-                      K_POLY6, K_RADIATION, K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS,
-                      K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE, K_WX, K_WY, K_WZ,
-                      L_FUEL_BURNT, L_FUEL_INJECTED, L_FUEL_REFUSED, L_HEAT_FROM_SOLIDS,
-                      L_HEAT_RADIATED, L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT,
-                      M_DIAG_VISC, M_RHO_MAX, M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS,
-                      STATUS_NEED_CAPACITY, T_DT, T_NOW)
+                      C_PROPOSALS, C_STEPS, K_ADD_ON_LATTICE, K_BURN, K_CLAMP, K_CLEARANCE, K_CP,
+                      K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H,
+                      K_HEAT_PER_FUEL, K_KF, K_KH, K_LAPL_VISC, K_LAPLACIAN, K_LIMIT, K_MASS, K_MU,
+                      K_NMIN, K_POLY6, K_RADIATION, K_RESAMPLE, K_RHO0, K_SPACING, K_STIFFNESS,
+                      K_STOICH, K_TAMB, K_TAU, K_TCAP, K_TIGNITE, K_WX, K_WY, K_WZ, L_FUEL_BURNT,
+                      L_FUEL_INJECTED, L_FUEL_REFUSED, L_HEAT_FROM_SOLIDS, L_HEAT_RADIATED,
+                      L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX,
+                      M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS, STATUS_NEED_CAPACITY, T_DT,
+                      T_NOW)
 from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
                          row_first_bucket, row_ranges)
 from ..particles import GAS, GHOST
@@ -426,7 +426,8 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
             else:
                 counters[C_PROPOSALS] = resampling.propose_additions(
                     f, s, n, g.cell, g.bucket_start, layout, c[K_SPACING], int(c[K_NMIN]),
-                    c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending)
+                    c[K_TIGNITE], c[K_FMIN], counters[C_STEPS], pending, f.x,
+                    c[K_CLEARANCE] * c[K_SPACING])
             counters[C_PENDING] = 1
         elif due:
             counters[C_GHOST_PENDING] = 1  # no resampling: the air shell is still renewed
