@@ -18,8 +18,9 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
-# picture name -> (scene, simulated seconds, what it shows): each scene's default model (physical,
-# at its scenes' 1.5 mm; the burner's is paper), then `--model paper` / `--model physical`
+# picture name -> (scene, simulated seconds, what it shows): each scene's default model
+# (physical, at its scenes' 1.5 mm, the candle's 1.45 mm; the burner's is paper), then
+# `--model paper` / `--model physical`
 PICTURES = {
     "candle_forming": ("candle", 0.1, "paper fig. 6: the flame forming"),
     "candle": ("candle", 3.0, "paper fig. 6: the steady flame"),

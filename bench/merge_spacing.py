@@ -42,7 +42,9 @@ def merge_scene(spacing_m: float):
 def run(out: Path, quick: bool = False):
     spin_up, window = (0.3, 0.3) if quick else (1.0, 1.0)
     spacings = SPACINGS_M[:2] if quick else SPACINGS_M
-    candle = Simulation(load_scene("candle"))
+    # one candle at the merge's resolution (the candle scene's own default is finer)
+    candle = Simulation(load_scene("candle", {"particle_spacing_m":
+                                              load_scene("merge").parameters.particle_spacing_m}))
     candle.advance(spin_up)
     _, single = light_across(candle, window)
     centre = 0.5 * (MERGE_EDGES[1:] + MERGE_EDGES[:-1])

@@ -148,7 +148,8 @@ def merge_profile(model, spin_up, window, edges=MERGE_EDGES):
     smooth, merged_height = light_across(sim, window, edges)
     top = smooth.max() if smooth.size else 0.0
     peaks = light_peaks(smooth)
-    candle = Simulation(load_scene("candle", {"model": model}))
+    at_merge_spacing = {"model": model, "particle_spacing_m": sim.params.particle_spacing_m}
+    candle = Simulation(load_scene("candle", at_merge_spacing))
     candle.advance(spin_up)
     single = []
     while candle.time < spin_up + window - 1e-9:

@@ -27,9 +27,13 @@ def load_study(name: str):
         raise SystemExit(f"bench: no study {name!r} at {path} (known: {', '.join(STUDIES)})")
     if str(path.parent) not in sys.path:
         sys.path.insert(0, str(path.parent))
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    # Imported under its own importable name: numba's cache (cache=True, as in engine_speed)
+    # records the module by name and imports it again when a later process loads the cache,
+    # so a module made from a file spec is found in the run that wrote the cache but not in
+    # the next one ("No module named '<dynamic>'").
+    module = importlib.import_module(name)
+    if Path(module.__file__).resolve() != path.resolve():
+        raise SystemExit(f"bench: study {name!r} is shadowed by {module.__file__}")
     return module
 
 

@@ -100,8 +100,8 @@ def test_run_model_flag_selects_the_model_and_its_scene_block():
     assert out.returncode == 0, out.stderr
     stats = json.loads(out.stdout.strip().splitlines()[-1])
     assert stats["model"] == "physical" and stats["ghost_particles"] > 0
-    # the candle's physical_parameters: 1.5 mm, so more particles than the paper's 3 mm
-    assert load_scene("candle", {"model": "physical"}).parameters.particle_spacing_m == 0.0015
+    # the candle's physical_parameters: 1.45 mm, so more particles than the paper's 3 mm
+    assert load_scene("candle", {"model": "physical"}).parameters.particle_spacing_m == 0.00145
     bad = subprocess.run([FLAME_SIM, "run", "--model", "magic"], capture_output=True, text=True,
                          timeout=600)
     assert bad.returncode == 2 and "invalid choice" in bad.stderr

@@ -19,7 +19,7 @@ from flame_sim.engine.particles import GAS, GHOST
 from flame_sim.engine.simulation import Simulation, lattice_mass
 
 PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}  # fast, under-resolved
-PHYSICAL = {"model": "physical"}  # the scene's own resolution for the physical model (1.5 mm)
+PHYSICAL = {"model": "physical"}  # the scenes' own resolution (the candle 1.45 mm)
 
 
 def _cloud(seed, n=343, spacing=0.003, jitter=0.3):
@@ -91,7 +91,7 @@ def test_archimedes_buoyancy_has_no_free_parameter():
 
 def test_a_source_releases_its_set_heat_and_the_books_balance():
     sim = Simulation(load_scene("candle", PHYSICAL))
-    assert sim.params.particle_spacing_m == 0.0015  # the scene's physical_parameters
+    assert sim.params.particle_spacing_m == 0.00145  # the scene's physical_parameters
     sim.advance(1.0)
     sim.advance(0.5)
     books = sim.books()

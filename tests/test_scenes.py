@@ -109,7 +109,9 @@ def test_two_flames_merge_into_one_taller_flame():
     merge = Simulation(load_scene("merge"))
     merge.advance(1.0)
     light, merged_height = model_gates.light_across(merge, 1.0)
-    candle = Simulation(load_scene("candle"))
+    # one candle at the merge's own resolution (the candle scene's default is finer)
+    candle = Simulation(load_scene("candle", {"particle_spacing_m":
+                                              merge.params.particle_spacing_m}))
     candle.advance(1.0)
     _, single_height = model_gates.light_across(candle, 1.0)
     assert len(model_gates.light_peaks(light)) == 1

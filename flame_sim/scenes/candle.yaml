@@ -4,7 +4,9 @@ description: >
   The flame forms by itself and settles into a steady state a few centimetres tall.
 duration_s: 3.0
 physical_parameters:            # the physical model resolves the flame's mixing layer only
-  particle_spacing_m: 0.0015    # from about 1.5 mm (README, "Physical model"; bench/model_gates.py)
+  particle_spacing_m: 0.00145   # from about 1.5 mm (README, "Physical model"); the paper's
+                                # 1.45 mm, since the node holds it in real time with a 1.85x
+                                # margin (bench/results/node_summary.txt, engine 666d4e9)
 solids:
   - name: wick
     shape: cylinder
