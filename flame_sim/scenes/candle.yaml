@@ -24,5 +24,5 @@ solids:
 probes:                         # where a robot's sensors would sit
   - name: side                  # a heat-flux sensor 5 cm beside the flame
     position: [0.05, 0.0, 0.02]
-  - name: tip                   # a thermocouple at the flame's tip, 3 cm up (the simulated
-    position: [0.0, 0.0, 0.03]  # gas ends about 3.5 cm up: above it the probe reads ambient)
+  - name: tip                   # a thermocouple 3 cm up, in the flame's upper part (the
+    position: [0.0, 0.0, 0.03]  # physical flame reaches about 4 cm, its simulated gas 5-8 cm)
