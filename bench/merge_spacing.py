@@ -42,13 +42,14 @@ def merge_scene(spacing_m: float):
 def run(out: Path, quick: bool = False):
     spin_up, window = (0.3, 0.3) if quick else (1.0, 1.0)
     spacings = SPACINGS_M[:2] if quick else SPACINGS_M
+    merge = load_scene("merge")
     # one candle at the merge's resolution (the candle scene's own default is finer)
     candle = Simulation(load_scene("candle", {"particle_spacing_m":
-                                              load_scene("merge").parameters.particle_spacing_m}))
+                                              merge.parameters.particle_spacing_m}))
     candle.advance(spin_up)
     _, single = light_across(candle, window)
     centre = 0.5 * (MERGE_EDGES[1:] + MERGE_EDGES[:-1])
-    wick = next(s for s in load_scene("merge").solids if s.name == "wick_left").size[0]
+    wick = next(s for s in merge.solids if s.name == "wick_left").size[0]
     rows = []
     for spacing in spacings:
         sim = Simulation(merge_scene(spacing))

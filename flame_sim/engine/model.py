@@ -189,7 +189,7 @@ MODEL_DEFAULTS = {
                  # compression without changing the flame (bench/time_step_error.py)
                  "dt_growth": 2.0,
                  # 0.6 d left gas compressed after most resamplings, holding the step to the
-                 # acoustic limit; from 0.8 d that is nearly gone (bench/addition_clearance.py)
+                 # acoustic limit; from 0.8 d that is nearly gone (bench/compression.py)
                  "addition_clearance": 0.8},
 }
 # issue 8: the physical model is the default; `model: paper` keeps the paper's as published
