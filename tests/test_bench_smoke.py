@@ -74,3 +74,25 @@ def test_recording_benchmark_runs_and_writes_its_summary(tmp_path):
     assert summary["pass"] == (res.returncode == 0)
     assert summary["per_frame"] and summary["overhead_fraction_both_worst"] >= 0
     assert json.loads((tmp_path / "bench_recording.meta.json").read_text())["files"]
+
+
+def test_node_ab_runs_quick_and_writes_its_rounds(tmp_path):
+    # the node's capacity by setting (bench/node_ab.py, ROS 2): one quick round of two
+    # variants, each a real node run; the figures are noisy and not checked, their presence is
+    import subprocess
+    import sys
+    repo = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    res = subprocess.run([sys.executable, str(repo / "bench" / "node_ab.py"), "--quick",
+                          "--scene", "candle", "--spacing", "0.003", "--out", str(tmp_path)],
+                         capture_output=True, text=True, timeout=600, cwd=repo, env=env)
+    assert res.returncode == 0, res.stderr[-3000:]
+    with open(tmp_path / "node_ab.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [r["variant"] for r in rows] == ["default (two threads, chooser measuring)",
+                                            "MCAP off"]
+    assert all(float(r["achieved_rtf"]) > 0 for r in rows)  # /diagnostics came, the node ran
+    text = (tmp_path / "node_ab.txt").read_text()
+    assert "ratio 1.000" in text and "MCAP off" in text
+    meta = json.loads((tmp_path / "node_ab.meta.json").read_text())
+    assert set(meta["files"]) == {"node_ab.csv", "node_ab.txt"} and meta["quick"] is True
