@@ -22,7 +22,6 @@ Writes <out>/node_ab.csv and node_ab.txt.
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import sys
 import tempfile
@@ -52,10 +51,9 @@ def run_variant(scene, spacing, ask, duration, domain, parameters, env):
         values = {"scene": scene, "model": "physical", "particle_spacing_m": spacing,
                   "real_time_factor": ask, "mcap_path": str(Path(tmp) / "ab.mcap"),
                   **parameters}
-        r = bench_node.bench_node(duration, domain, extra=[f"{k}:={v}" for k, v in
-                                                           values.items()],
-                                  env_extra=env)["rtf"]
-    return r
+        return bench_node.bench_node(duration, domain,
+                                     extra=[f"{k}:={v}" for k, v in values.items()],
+                                     env_extra=env)["rtf"]
 
 
 def run(out: Path, rounds=3, duration=20.0, scene="merge", spacing=0.0015, ask=2.0,
@@ -84,11 +82,7 @@ def run(out: Path, rounds=3, duration=20.0, scene="merge", spacing=0.0015, ask=2
                          "load_avg_1min": os.getloadavg()[0]})
             print(rows[-1], flush=True)
     csv_path = out / "node_ab.csv"
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        for r in rows:
-            w.writerow({k: (f"{v:.4g}" if isinstance(v, float) else v) for k, v in r.items()})
+    bench_node.write_csv(csv_path, rows)
     txt_path = out / "node_ab.txt"
     txt_path.write_text("\n".join(summary(rows, variants, scene, spacing, ask, duration, start,
                                           load0, quick)) + "\n")
