@@ -189,11 +189,17 @@ def read_stamps(results_dir) -> dict:
     return stamps
 
 
+# Records about engines, not results of one: bench/equivalence.py's proofs that two engine
+# codes give the same output.
+NOT_RESULTS = ("equivalence.json",)
+
+
 def results_files(results_dir) -> list:
-    """Every results file (not a meta, not hidden) under results_dir, sorted."""
+    """Every results file (not a meta, not a record of NOT_RESULTS, not hidden) under
+    results_dir, sorted."""
     return sorted(p for p in Path(results_dir).iterdir()
                   if p.is_file() and not p.name.startswith(".")
-                  and not p.name.endswith(META_SUFFIX))
+                  and not p.name.endswith(META_SUFFIX) and p.name not in NOT_RESULTS)
 
 
 def figure_footer(fig, quick: bool | None = None):

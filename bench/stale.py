@@ -4,10 +4,11 @@ Prints one `stale: <file> (<commit>)` line per results file under bench/results 
 (the <study>.meta.json beside it, written by bench/provenance.py) names another engine commit
 than the last commit touching flame_sim/engine, or an engine tree with uncommitted changes,
 unless the engine's code is the same as at the stamp's commit (provenance.engine_fingerprint:
-the syntax trees without docstrings, so comments and docstrings do not count);
+the syntax trees without docstrings, so comments and docstrings do not count) or is proven to
+give exactly its output (bench/equivalence.py's records in bench/results/equivalence.json);
 `(unstamped)` where no stamp names the file. Always exits 0: it informs, it does not fail.
 `--all` also prints `current: <file> (<commit>)` lines (with `, quick` for smoke-test runs and
-`, same code` where the commit differs but the code does not).
+`, same code` where the commit differs but the code, or its output, does not).
 
 `--mark-legacy` stamps files that predate stamping: each gets the engine commit that was
 current when the file was last committed (inferred from git history, marked "inferred").
@@ -22,6 +23,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from equivalence import proven_same  # noqa: E402
 from provenance import (META_SUFFIX, REPO, _git, engine_commit,  # noqa: E402
                         engine_fingerprint, read_stamps, results_files)
 
@@ -70,7 +72,8 @@ def same_engine_code(meta: dict) -> bool:
     if not commit or meta.get("engine_dirty") or commit == "unknown":
         return False
     then = engine_fingerprint(commit)
-    return then is not None and then == engine_fingerprint(None)
+    now = engine_fingerprint(None)
+    return then is not None and (then == now or proven_same(then, now))
 
 
 def _display(path: Path) -> str:
