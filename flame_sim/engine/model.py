@@ -118,7 +118,7 @@ class ModelParameters:
                                    "particle, or an earlier addition, is closer than this many "
                                    "spacings (paper model: the first version's 0.6, read where "
                                    "the particles were before the step; physical model: 0.8, "
-                                   "where the step left them, bench/addition_clearance.py)",
+                                   "where the step left them, bench/compression.py)",
                                    0.1, 2.0)
     min_neighbors: int = _p(20, "1", "N_min: flame particles with fewer neighbours get a new "
                             "particle along their outward normal", 1, 200)
