@@ -25,8 +25,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from provenance import REPO, _git, engine_fingerprint, machine  # noqa: E402
 
@@ -38,6 +36,7 @@ STATE_ARRAYS = ("counters", "monitor", "ledger")
 
 def dump_state(sim, path):
     """The state of `sim` as an .npz: each particle field's first n rows and STATE_ARRAYS."""
+    import numpy as np
     n = sim.n
     arrays = {f"field_{name}": np.asarray(a[:n]) for name, a in zip(sim.fields._fields,
                                                                      sim.fields)}
@@ -62,6 +61,7 @@ def child(cases, sim_s, out_dir):
 def differences(a_path, b_path) -> list:
     """The names of the arrays that differ between two dumps (shape, dtype or any bit; NaN
     equals NaN in the same place), and those only one of them has."""
+    import numpy as np  # here, so that bench/stale.py needs only the standard library
     with np.load(a_path) as a, np.load(b_path) as b:
         names = sorted(set(a.files) | set(b.files))
         out = []
