@@ -28,7 +28,7 @@ from common import save_figure, cli, observed_order, pyplot, simulation, write_c
 from flame_sim.engine.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER  # noqa: E402
 from flame_sim.engine.fixed_cloud import evaluate_passes  # noqa: E402
 from flame_sim.engine.model import ModelParameters  # noqa: E402
-from flame_sim.engine.simulation import lattice_mass  # noqa: E402
+from flame_sim.engine.coefficients import lattice_mass  # noqa: E402
 
 LAPLACIANS = {"mueller": LAPLACIAN_MUELLER, "brookshaw": LAPLACIAN_BROOKSHAW}
 
@@ -167,7 +167,8 @@ def density_scene(sound_speed, fixed_dt, spacing):
     inner = L - 4 * spacing  # the box shell is two particles thick
     # the paper model: no ghost air, the box's walls alone hold the gas
     return {"name": "column", "parameters": {
-        "model": "paper", "particle_spacing_m": spacing, "sound_speed_m_s": sound_speed, "fixed_dt_s": fixed_dt,
+        "model": "paper", "particle_spacing_m": spacing, "sound_speed_m_s": sound_speed,
+        "fixed_dt_s": fixed_dt,
         "buoyancy_k_buo": 0.098, "heat_diffusivity_k_h": 0.0, "fuel_diffusivity_k_f": 0.0,
         "reaction_rate_k_rs": 0.0, "resampling_enabled": False, "max_particles": 200000},
         "solids": [{"name": "box", "shape": "box", "size": [L, L, Hbox],

@@ -29,7 +29,7 @@ from flame_sim.engine.combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER, 
 from flame_sim.engine.kernels import (grad_poly6_factor, grad_spiky_factor, kernel_coefficients,
                                       poly6)
 from flame_sim.engine.model import ModelParameters
-from flame_sim.engine.simulation import lattice_mass
+from flame_sim.engine.coefficients import lattice_mass
 
 KINDS = {"mueller": LAPLACIAN_MUELLER, "brookshaw": LAPLACIAN_BROOKSHAW}
 

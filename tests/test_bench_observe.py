@@ -9,7 +9,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
 import observe  # noqa: E402
 from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.model import ModelParameters  # noqa: E402
-from flame_sim.engine.simulation import Simulation, lattice_mass  # noqa: E402
+from flame_sim.engine.coefficients import lattice_mass  # noqa: E402
+from flame_sim.engine.simulation import Simulation  # noqa: E402
 
 
 def test_ambient_filled_interpolation_inside_a_lattice_and_in_empty_air():

@@ -16,7 +16,8 @@ from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
 from flame_sim.engine import layout as lay
 from flame_sim.engine.particles import GAS, GHOST
-from flame_sim.engine.simulation import Simulation, lattice_mass
+from flame_sim.engine.coefficients import lattice_mass
+from flame_sim.engine.simulation import Simulation
 
 PHYSICAL_3MM = {"model": "physical", "particle_spacing_m": 0.003}  # fast, under-resolved
 PHYSICAL = {"model": "physical"}  # the scenes' own resolution (the candle 1.45 mm)
@@ -217,6 +218,7 @@ def _air_shell_oracle(x, v, solid, d, h):
     offsets = np.array([(a, b, c) for a in range(-reach - 1, reach + 2)
                         for b in range(-reach - 1, reach + 2)
                         for c in range(-reach - 1, reach + 2)])
+
     def sites_near(points, radius2):
         base = np.round(points / d).astype(np.int64)
         idx = (base[:, None, :] + offsets[None, :, :]).reshape(-1, 3)
@@ -244,7 +246,7 @@ def test_the_air_shell_is_every_free_site_within_h_of_the_gas():
     from flame_sim.engine.ghost_air import regenerate_ghosts
     sim = Simulation(load_scene("candle", PHYSICAL_3MM))
     sim.advance(0.2)
-    f, n0 = sim.fields, sim.n
+    f = sim.fields
     d, h = sim.params.particle_spacing_m, sim.params.support_radius_m
     counters = sim.counters.copy()
     assert regenerate_ghosts(f, counters, sim.sites, sim.coeffs, f.x.shape[0])

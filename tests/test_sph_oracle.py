@@ -6,7 +6,8 @@ import pytest
 import oracles
 from engine_helpers import QUIET, QUIET_PHYSICAL, run_passes, scene
 from flame_sim.engine.neighbors import LIST_SLOTS, brute_force_neighbors
-from flame_sim.engine.simulation import Simulation, lattice_mass
+from flame_sim.engine.coefficients import lattice_mass
+from flame_sim.engine.simulation import Simulation
 from flame_sim.engine.model import ModelParameters
 from flame_sim.engine.particles import GAS, GHOST
 
@@ -153,6 +154,8 @@ def test_passes_match_oracle_where_neighbourhoods_overflow_the_list():
                                rtol=1e-8, atol=1e-9)
     np.testing.assert_allclose(out["dT"], oracles.heat_rate(xs, rho, Ts, m, h, 3e-4, "mueller"),
                                rtol=1e-8, atol=1e-8)
+    np.testing.assert_allclose(out["dF"], oracles.fuel_rate(xs, rho, Ts, Fs, m, h, 8e-7,
+                                                            "mueller"), rtol=1e-8, atol=1e-10)
 
 
 @pytest.mark.parametrize("model", ["paper", "physical"])

@@ -7,8 +7,8 @@ from engine_helpers import QUIET, scene
 from flame_sim.engine import layout as lay
 from flame_sim.engine.config import load_scene
 from flame_sim.engine.model import ModelParameters
-from flame_sim.engine.simulation import (Simulation, coefficient_vector, lattice_diagonals,
-                                         lattice_mass)
+from flame_sim.engine.coefficients import coefficient_vector, lattice_diagonals, lattice_mass
+from flame_sim.engine.simulation import Simulation
 from flame_sim.engine.step import choose_dt
 
 

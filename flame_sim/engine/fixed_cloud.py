@@ -7,7 +7,7 @@ from . import layout as lay
 from .model import ModelParameters
 from .models import paper, physical
 from .particles import GAS, allocate_fields, allocate_grid, allocate_sorted
-from .simulation import coefficient_vector
+from .coefficients import coefficient_vector
 from .step import sort_and_gather
 
 

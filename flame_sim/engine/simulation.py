@@ -1,6 +1,7 @@
 """The `Simulation` object the front ends drive: a scene's particles, the model's compiled step
-(engine/models/: `paper` or `physical`, each a strategy over the same step), time, inputs and
-read-outs. No I/O here.
+(engine/models/: `paper` or `physical`, each a strategy over the same step), time and inputs;
+its read-outs are in readouts.py, the coefficients the step reads in coefficients.py. No I/O
+here.
 
 The substep loop (a model's `advance_steps`) is compiled: at a few hundred microseconds a step,
 Python per-step overhead would dominate. It returns to Python only at the requested time, when
@@ -14,113 +15,21 @@ import time as _time
 import numba
 import numpy as np
 
-from .combustion import LAPLACIAN_BROOKSHAW, LAPLACIAN_MUELLER, radiative_loss_coefficient
+from . import layout as lay
+from .coefficients import coefficient_vector, lattice_mass
 from .config import Scene
 from .emission import emission_sites
-from .kernels import kernel_coefficients
-from . import layout as lay
 from .model import FIELDS, ModelParameters, ParameterError
 from .models import paper, physical
-from .particles import (GAS, GHOST, Sources, allocate_fields, allocate_grid, allocate_pending,
+from .particles import (GAS, Sources, allocate_fields, allocate_grid, allocate_pending,
                         allocate_sites, allocate_sorted, grow_fields)
-from .solids import angular_velocity, posed_points, rigid_velocities, shape_points
+from .readouts import ReadOuts
+from .solids import angular_velocity, far_from, posed_points, rigid_velocities, shape_points
 from .threads import PARALLEL, ThreadChooser
 
 MODELS = {"paper": paper.advance_steps, "physical": physical.advance_steps}
 # Array capacity may exceed the particle budget by this factor: ghost air is not budgeted.
 GHOST_HEADROOM = 4
-
-
-def lattice_mass(params: ModelParameters) -> float:
-    """Particle mass so that an interior particle of a cubic lattice at the spacing has
-    density rho_0 exactly (gas at rest then has zero pressure and stays at rest)."""
-    d = params.particle_spacing_m
-    h = params.support_radius_m
-    reach = int(math.ceil(h / d))
-    ax = np.arange(-reach, reach + 1) * d
-    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
-    r2 = (g ** 2).sum(1)
-    w = 315.0 / (64.0 * math.pi * h ** 9) * np.clip(h * h - r2, 0.0, None) ** 3
-    return params.rest_density_kg_m3 / w.sum()
-
-
-def lattice_diagonals(params: ModelParameters, mass: float):
-    """sum_j (m / rho_0) w(r_ij) over the rest lattice, for the diffusion Laplacian in use and
-    for the viscosity Laplacian: the diagonal of each operator (per unit diffusivity) there."""
-    d = params.particle_spacing_m
-    h = params.support_radius_m
-    reach = int(math.ceil(h / d))
-    ax = np.arange(-reach, reach + 1) * d
-    g = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3)
-    r = np.sqrt((g ** 2).sum(1))
-    r = r[(r > 0) & (r < h)]
-    c = kernel_coefficients(h)
-    visc = c[3] * (h - r)
-    if params.laplacian == "brookshaw":
-        q = h * h - r * r
-        heat = -2.0 * c[1] * q * q * r * r / (r * r + 0.01 * h * h)
-    else:
-        heat = visc
-    vol = mass / params.rest_density_kg_m3
-    return float(vol * heat.sum()), float(vol * visc.sum())
-
-
-# Coefficient slots that are a ModelParameters field as it is (bools become 0/1).
-_COEFFICIENT_FIELDS = {
-    lay.K_SPACING: "particle_spacing_m",
-    lay.K_RHO0: "rest_density_kg_m3",
-    lay.K_SOUND: "sound_speed_m_s",
-    lay.K_CLAMP: "clamp_negative_pressure",
-    lay.K_TAMB: "ambient_temperature_k",
-    lay.K_TIGNITE: "ignition_temperature_k",
-    lay.K_FMIN: "min_flame_fuel",
-    lay.K_BUO: "buoyancy_k_buo",
-    lay.K_KH: "heat_diffusivity_k_h",
-    lay.K_KF: "fuel_diffusivity_k_f",
-    lay.K_KRS: "reaction_rate_k_rs",
-    lay.K_KCF: "fuel_consumption_k_cf",
-    lay.K_KPT: "heat_production_k_pt",
-    lay.K_NMIN: "min_neighbors",
-    lay.K_INTERVAL: "resample_interval_steps",
-    lay.K_TRAVEL: "resample_travel_h",
-    lay.K_PERIOD: "resample_period_s",
-    lay.K_ADD_ON_LATTICE: "additions_on_lattice",
-    lay.K_CLEARANCE: "addition_clearance",
-    lay.K_RESAMPLE: "resampling_enabled",
-    lay.K_TAU: "wind_relaxation_time_s",
-    lay.K_CFL: "cfl_number",
-    lay.K_SAFETY: "dt_safety",
-    lay.K_DT_GROWTH: "dt_growth",
-    lay.K_DTMAX: "max_dt_s",
-    lay.K_DTFIXED: "fixed_dt_s",
-    lay.K_LIMIT: "max_particles",
-    lay.K_CP: "gas_heat_capacity_j_kg_k",
-    lay.K_GRAVITY: "gravity_m_s2",
-    lay.K_BURN: "burning_rate_k_b",
-    lay.K_STOICH: "stoichiometric_air_fuel_ratio",
-    lay.K_TCAP: "adiabatic_flame_temperature_k",
-    lay.K_GHOSTS: "ghost_air_enabled",
-}
-
-
-def coefficient_vector(p: ModelParameters, mass: float, wind=None) -> np.ndarray:
-    """The coefficient vector the compiled step reads (slots in layout.py)."""
-    c = np.zeros(lay.K_COUNT)
-    h = p.support_radius_m
-    for index, name in _COEFFICIENT_FIELDS.items():
-        c[index] = float(getattr(p, name))
-    c[lay.K_H] = h
-    c[lay.K_MASS] = mass
-    c[lay.K_STIFFNESS] = p.sound_speed_m_s ** 2
-    c[lay.K_MU] = p.kinematic_viscosity_m2_s * p.rest_density_kg_m3
-    c[lay.K_LAPLACIAN] = LAPLACIAN_BROOKSHAW if p.laplacian == "brookshaw" else LAPLACIAN_MUELLER
-    c[lay.K_WX:lay.K_WZ + 1] = 0.0 if wind is None else wind
-    c[lay.K_POLY6:lay.K_LAPL_VISC + 1] = kernel_coefficients(h)
-    c[lay.K_HEAT_PER_FUEL] = p.heat_of_combustion_j_kg / p.gas_heat_capacity_j_kg_k
-    c[lay.K_LATTICE_HEAT], c[lay.K_LATTICE_VISC] = lattice_diagonals(p, mass)
-    c[lay.K_RADIATION] = radiative_loss_coefficient(
-        p.radiation_absorption_per_m, p.rest_density_kg_m3, p.gas_heat_capacity_j_kg_k)
-    return c
 
 
 class Body:
@@ -139,7 +48,7 @@ class Body:
         self.external = False  # driven by poses from outside instead of its scripted path
 
 
-class Simulation:
+class Simulation(ReadOuts):
     """The flame engine: a scene's particles and the compiled step, driven in time.
 
     Inputs between calls to `advance` (wind, solid poses, parameters) are validated and take
@@ -471,208 +380,6 @@ class Simulation:
         for name in ("x", "v", "accepted"):
             getattr(self.pending, name)[:len(getattr(pending, name))] = getattr(pending, name)
 
-    # ----------------------------------------------------------------- read-out
-    @property
-    def n(self) -> int:
-        return int(self.counters[lay.C_N])
-
-    @property
-    def time(self) -> float:
-        return float(self.monitor[lay.T_NOW])
-
-    @property
-    def steps(self) -> int:
-        return int(self.counters[lay.C_STEPS])
-
-    @property
-    def last_dt(self) -> float:
-        return float(self.monitor[lay.T_DT])
-
-    @property
-    def n_ghosts(self) -> int:
-        return int(self.counters[lay.C_GHOSTS])
-
-    def flame_mask(self) -> np.ndarray:
-        """Flame gas particles among 0..n-1 (paper 4.3), solids excluded."""
-        n = self.n
-        f = self.fields
-        p = self.params
-        return ((f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
-                & (f.solid[:n] == GAS))
-
-    def heat_release_w(self, flame=None) -> float:
-        """Q [W]: the heat the reaction released over the last `advance` call, divided by its
-        duration (REFERENCE_DATA.md 'Heat release': m c_p times the temperature the reaction
-        added). Before any interval: the paper's instantaneous sum of m c_p k_pt S over flame
-        particles (0 in the physical model). `flame`: a flame_mask() the caller already has."""
-        t0, mark = self._ledger_mark
-        if self.time > t0:
-            return float((self.ledger[lay.L_HEAT_RELEASED] - mark[lay.L_HEAT_RELEASED])
-                         / (self.time - t0))
-        if self.params.model != "paper":
-            return 0.0
-        f = self.fields
-        p = self.params
-        m = self.flame_mask() if flame is None else flame
-        s = p.reaction_rate_k_rs * f.T[:self.n][m].astype(float) * f.F[:self.n][m]
-        return float(self.mass * p.gas_heat_capacity_j_kg_k * p.heat_production_k_pt * s.sum())
-
-    def books(self) -> dict:
-        """The heat and fuel books since reset [J, kg]: what came in (released by the reaction,
-        conducted from solids; fuel injected by sources or diffused from solids), what went out
-        with deleted particles, and what is stored in the gas now (enthalpy relative to T_amb,
-        fuel), with the imbalance of each as a fraction of what came in."""
-        n = self.n
-        f = self.fields
-        p = self.params
-        gas = f.solid[:n] == GAS
-        led = self.ledger
-        cp = p.gas_heat_capacity_j_kg_k
-        stored_heat = self.mass * cp * float((f.T[:n][gas] - p.ambient_temperature_k).sum())
-        stored_fuel = self.mass * float(f.F[:n][gas].sum())
-        heat_in = led[lay.L_HEAT_RELEASED] + led[lay.L_HEAT_FROM_SOLIDS] + self._initial_heat
-        fuel_in = led[lay.L_FUEL_INJECTED] + led[lay.L_FUEL_FROM_SOLIDS] + self._initial_fuel
-        heat_out = led[lay.L_HEAT_DELETED] + led[lay.L_HEAT_RADIATED] + stored_heat
-        fuel_out = led[lay.L_FUEL_BURNT] + led[lay.L_FUEL_DELETED] + stored_fuel
-        if p.model == "paper":
-            burnt = led[lay.L_HEAT_RELEASED] / (cp * p.heat_production_k_pt
-                                                / p.fuel_consumption_k_cf)
-            fuel_out = burnt + led[lay.L_FUEL_DELETED] + stored_fuel
-        return {
-            "heat_released_j": float(led[lay.L_HEAT_RELEASED]),
-            "heat_from_solids_j": float(led[lay.L_HEAT_FROM_SOLIDS]),
-            "heat_deleted_j": float(led[lay.L_HEAT_DELETED]),
-            "heat_radiated_j": float(led[lay.L_HEAT_RADIATED]),
-            "heat_stored_j": stored_heat,
-            "heat_imbalance": float((heat_in - heat_out) / max(abs(heat_in), 1e-300)),
-            "fuel_injected_kg": float(led[lay.L_FUEL_INJECTED]),
-            "fuel_from_solids_kg": float(led[lay.L_FUEL_FROM_SOLIDS]),
-            "fuel_burnt_kg": float(led[lay.L_FUEL_BURNT]),
-            "fuel_deleted_kg": float(led[lay.L_FUEL_DELETED]),
-            "fuel_stored_kg": stored_fuel,
-            "fuel_owed_kg": float(self.sources.owed.sum()),  # emitted when there is room
-            "fuel_refused_kg": float(led[lay.L_FUEL_REFUSED]),  # the particle budget binding
-            "fuel_imbalance": float((fuel_in - fuel_out) / max(abs(fuel_in), 1e-300)),
-        }
-
-    def flame_height_m(self, flame=None) -> float:
-        """Height of the flame: 98th percentile of the flame gas's z above the lowest flame
-        particle (burning sources included)."""
-        n = self.n
-        f = self.fields
-        p = self.params
-        gas = self.flame_mask() if flame is None else flame
-        if gas.sum() < 3:
-            return 0.0
-        burning = (f.T[:n] > p.ignition_temperature_k) & (f.F[:n] > p.min_flame_fuel)
-        base = float(f.x[:n, 2][burning].min())
-        return max(0.0, float(np.percentile(f.x[:n, 2][gas], 98.0)) - base)
-
-    def statistics(self) -> dict:
-        n = self.n
-        f = self.fields
-        gas = f.solid[:n] == GAS
-        flame = self.flame_mask()
-        finite = bool(np.all(np.isfinite(f.x[:n])) and np.all(np.isfinite(f.v[:n]))
-                      and np.all(np.isfinite(f.T[:n])))
-        sim_t = self.time
-        return {
-            "sim_time_s": sim_t,
-            "wall_s": self.loop_wall_s,
-            "steps": self.steps,
-            "real_time_factor": sim_t / self.loop_wall_s if self.loop_wall_s > 0 else 0.0,
-            "particles": n - self.n_ghosts,
-            "gas_particles": int(gas.sum()),
-            "solid_particles": self.n_solid,
-            "flame_particles": int(flame.sum()),
-            "flame_height_m": self.flame_height_m(flame),
-            "max_temperature_k": float(f.T[:n][gas].max()) if gas.any() else 0.0,
-            "heat_release_w": self.heat_release_w(flame),
-            "dt_s": self.last_dt,
-            "dt_limit": lay.DT_LIMITS[int(self.counters[lay.C_DT_LIMIT])],
-            "threads": self.thread_chooser.choose(n),  # the count the next steps get
-            "budget_hits": int(self.counters[lay.C_BUDGET_HITS]),
-            "particles_added": int(self.counters[lay.C_ADDED]),
-            "particles_deleted": int(self.counters[lay.C_DELETED]),
-            "ghost_particles": self.n_ghosts,
-            "model": self.params.model,
-            "finite": finite,
-        }
-
-    def flame_particles(self):
-        """Copies of the flame gas particles: positions (k,3), T (k,), F (k,)."""
-        m = self.flame_mask()
-        n = self.n
-        f = self.fields
-        return (f.x[:n][m].astype(np.float64), f.T[:n][m].astype(np.float64),
-                f.F[:n][m].astype(np.float64))
-
-    def ghost_particles(self):
-        """Copies of the ghost air: positions (k,3), velocities (k,3)."""
-        n = self.n
-        f = self.fields
-        m = f.solid[:n] == GHOST
-        return f.x[:n][m].astype(np.float64), f.v[:n][m].astype(np.float64)
-
-    def gas_particles(self):
-        """Copies of every simulated gas particle (flame or not; no solids, no ghost air):
-        positions (k,3), velocities (k,3), T (k,), F (k,), density (k,). What sensors and
-        read-outs interpolate from (each carries mass `self.mass`)."""
-        n = self.n
-        f = self.fields
-        m = f.solid[:n] == -1
-        # the mask already copies: a float64 state is not copied twice
-        return tuple(a[:n][m].astype(np.float64, copy=False)
-                     for a in (f.x, f.v, f.T, f.F, f.rho))
-
-    def gas_volumes(self, rho: np.ndarray) -> np.ndarray:
-        """m / rho of gas particles with densities `rho` (gas_particles()'s), for the SPH
-        interpolations of sensors and read-outs. A particle added since the last density pass
-        (the physical model's fresh fuel vapour at its source) has rho 0 until the next step:
-        it gets the rest volume m / rho_0, not m / 0 (a 1,500 K blob of 4,000 m^3 read 100
-        kW/m^2 at the candle's side probe and made an opaque disc in the thermal image)."""
-        rho = np.asarray(rho, dtype=np.float64)
-        return self.mass / np.where(rho > 0.0, rho, self.params.rest_density_kg_m3)
-
     def solid_positions(self, name: str) -> np.ndarray:
         body = self._body(name)
         return posed_points(body.local, body.position, body.orientation)
-
-
-def _cell_keys(cells: np.ndarray) -> np.ndarray:
-    """A hash of integer cells; collisions only cost extra distance checks."""
-    c = cells.astype(np.int64)
-    return (c[:, 0] * 73856093) ^ (c[:, 1] * 19349663) ^ (c[:, 2] * 83492791)
-
-
-def far_from(points: np.ndarray, obstacles: np.ndarray, distance: float) -> np.ndarray:
-    """Mask of the points farther than `distance` from every obstacle point, in O(N log N):
-    obstacles are sorted by the hash of their cell (cells of that size), so each point checks
-    only the obstacles of its 27 cells (issue 9: was an O(N_gas x N_solid) distance matrix)."""
-    keep = np.ones(len(points), dtype=bool)
-    if len(points) == 0 or len(obstacles) == 0:
-        return keep
-    with np.errstate(over="ignore"):
-        okeys = _cell_keys(np.floor(obstacles / distance))
-    order = np.argsort(okeys, kind="stable")
-    sorted_keys = okeys[order]
-    sorted_obs = obstacles[order]
-    pcells = np.floor(points / distance).astype(np.int64)
-    d2 = distance * distance
-    for dz in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            for dx in (-1, 0, 1):
-                idx = np.flatnonzero(keep)
-                if len(idx) == 0:
-                    return keep
-                with np.errstate(over="ignore"):
-                    k = _cell_keys(pcells[idx] + np.array([dx, dy, dz]))
-                first = np.searchsorted(sorted_keys, k, "left")
-                last = np.searchsorted(sorted_keys, k, "right")
-                for t in range(int((last - first).max(initial=0))):
-                    has = first + t < last
-                    sel = idx[has]
-                    other = sorted_obs[(first + t)[has]]
-                    near = ((points[sel] - other) ** 2).sum(1) <= d2
-                    keep[sel[near]] = False
-    return keep

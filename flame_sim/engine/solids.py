@@ -95,3 +95,42 @@ def angular_velocity(q_from, q_to, dt: float) -> np.ndarray:
     if norm < 1e-12:
         return np.zeros(3)
     return axis / norm * angle / dt
+
+
+def _cell_keys(cells: np.ndarray) -> np.ndarray:
+    """A hash of integer cells; collisions only cost extra distance checks."""
+    c = cells.astype(np.int64)
+    return (c[:, 0] * 73856093) ^ (c[:, 1] * 19349663) ^ (c[:, 2] * 83492791)
+
+
+def far_from(points: np.ndarray, obstacles: np.ndarray, distance: float) -> np.ndarray:
+    """Mask of the points farther than `distance` from every obstacle point, in O(N log N):
+    obstacles are sorted by the hash of their cell (cells of that size), so each point checks
+    only the obstacles of its 27 cells (issue 9: was an O(N_gas x N_solid) distance matrix)."""
+    keep = np.ones(len(points), dtype=bool)
+    if len(points) == 0 or len(obstacles) == 0:
+        return keep
+    with np.errstate(over="ignore"):
+        okeys = _cell_keys(np.floor(obstacles / distance))
+    order = np.argsort(okeys, kind="stable")
+    sorted_keys = okeys[order]
+    sorted_obs = obstacles[order]
+    pcells = np.floor(points / distance).astype(np.int64)
+    d2 = distance * distance
+    for dz in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dx in (-1, 0, 1):
+                idx = np.flatnonzero(keep)
+                if len(idx) == 0:
+                    return keep
+                with np.errstate(over="ignore"):
+                    k = _cell_keys(pcells[idx] + np.array([dx, dy, dz]))
+                first = np.searchsorted(sorted_keys, k, "left")
+                last = np.searchsorted(sorted_keys, k, "right")
+                for t in range(int((last - first).max(initial=0))):
+                    has = first + t < last
+                    sel = idx[has]
+                    other = sorted_obs[(first + t)[has]]
+                    near = ((points[sel] - other) ** 2).sum(1) <= d2
+                    keep[sel[near]] = False
+    return keep

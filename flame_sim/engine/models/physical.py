@@ -29,7 +29,7 @@ from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiaba
                           wind_relaxation_factor)
 from ..emission import emit_fuel_vapour
 from ..ghost_air import BLOCK_FRACTION, regenerate_ghosts
-from ..kernels import grad_poly6_factor, poly6
+from ..kernels import grad_poly6_factor
 from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N, C_PENDING,
                       C_PROPOSALS, C_STEPS, K_ADD_ON_LATTICE, K_BURN, K_CLAMP, K_CLEARANCE, K_CP,
                       K_FMIN, K_GHOSTS, K_GRAD_POLY6, K_GRAD_SPIKY, K_GRAVITY, K_H,
@@ -40,8 +40,7 @@ from ..layout import (C_BUDGET_HITS, C_DT_LIMIT, C_GHOST_PENDING, C_GHOSTS, C_N,
                       L_HEAT_RELEASED, M_AMAX, M_DIAG_FUEL, M_DIAG_HEAT, M_DIAG_VISC, M_RHO_MAX,
                       M_TMAX, M_VMAX, STATUS_DONE, STATUS_MAX_STEPS, STATUS_NEED_CAPACITY, T_DT,
                       T_NOW)
-from ..neighbors import (list_candidate, listed_neighbors, poly6_row_listed,
-                         row_first_bucket, row_ranges)
+from ..neighbors import listed_neighbors, poly6_row_listed, row_first_bucket, row_ranges
 from ..particles import GAS, GHOST
 from ..sph import carry, color_normal_pair, momentum_pair, pressure_state_equation
 from ..step import (apply_pending_resampling, choose_dt, count_resampling_cycle,
@@ -95,8 +94,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     rho_max = 0.0
     for i in range(first, last):
         kind = s.solid[i]
-        if kind != GAS and not (counts and kind >= 0 and is_flame(s.T[i], s.F[i], t_ign,
-                                                                   f_min)):
+        if kind != GAS and not (counts and kind >= 0
+                                and is_flame(s.T[i], s.F[i], t_ign, f_min)):
             rho[i] = rho0
             vol[i] = mass / rho0
             p[i] = 0.0
