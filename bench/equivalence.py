@@ -38,8 +38,8 @@ def dump_state(sim, path):
     """The state of `sim` as an .npz: each particle field's first n rows and STATE_ARRAYS."""
     import numpy as np
     n = sim.n
-    arrays = {f"field_{name}": np.asarray(a[:n]) for name, a in zip(sim.fields._fields,
-                                                                     sim.fields)}
+    arrays = {f"field_{name}": np.asarray(a[:n])
+              for name, a in zip(sim.fields._fields, sim.fields)}
     for name in STATE_ARRAYS:
         arrays[name] = np.asarray(getattr(sim, name))
     arrays["time_steps"] = np.array([sim.time, float(sim.steps)])

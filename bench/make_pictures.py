@@ -3,8 +3,9 @@
     .venv/bin/python bench/make_pictures.py [--out docs/images] [--only NAME ...]
 
 Each picture is the last frame of a plain `flame-sim run --scene S --duration D --render P` (the
-scene's default model; `--model paper` / `--model physical` for the paper_ / physical_ ones); the durations pick the moment the paper's
-figure shows (the plate in the flame, the wind blowing).
+scene's default model; `--model paper` / `--model physical` for the paper_ / physical_ ones);
+the durations pick the moment the paper's figure shows (the plate in the flame, the wind
+blowing).
 """
 from __future__ import annotations
 

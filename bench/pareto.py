@@ -5,8 +5,9 @@ core), error the mean over Q, visible height and visible width of |value - extra
 |extrapolated|, the extrapolated value being the convergence study's Richardson value of the
 method's own flame model (bench/convergence.py; read from its results when they were made on
 this engine, run here otherwise): the paper model's methods against the paper model's
-converged flame, the physical model's against its own. One chart per family: a curve per method across resolutions,
-real time (cost 1) marked, the default highlighted, the Pareto front of all points drawn.
+converged flame, the physical model's against its own. One chart per family: a curve per method
+across resolutions, real time (cost 1) marked, the default highlighted, the Pareto front of all
+points drawn.
 
 Full run: about 20-30 minutes on one core (15 methods x 3 spacings x 3 families, plus the
 convergence ladders if their results are not current; --family splits it); --quick: the candle

@@ -130,7 +130,8 @@ def engine_scene(n_target, spacing=0.01):
     # the paper model: plain WCSPH in a tank of walls, like the yardstick's (the physical
     # model would wrap the water in ghost air)
     return {"name": "dam", "parameters": {
-        "model": "paper", "particle_spacing_m": spacing, "sound_speed_m_s": 10.0, "buoyancy_k_buo": 0.098,
+        "model": "paper", "particle_spacing_m": spacing, "sound_speed_m_s": 10.0,
+        "buoyancy_k_buo": 0.098,
         "heat_diffusivity_k_h": 0.0, "fuel_diffusivity_k_f": 0.0, "reaction_rate_k_rs": 0.0,
         "resampling_enabled": False, "max_particles": 10 * n_target + 100000},
         "solids": [{"name": "tank", "shape": "box", "size": tank,

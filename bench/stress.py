@@ -45,7 +45,8 @@ def _result(case, sim, before, during, after, t0, extra=None):
     ok_finite = before["finite"] and during["finite"] and after["finite"]
     recovered = (after["finite"] and after["flame_particles"] >= 0.3 * before["flame_particles"]
                  and after["max_speed_m_s"] < SPEED_BOUND)
-    row = {"case": case, "model": sim.params.model, "finite_throughout": ok_finite, "recovered": recovered,
+    row = {"case": case, "model": sim.params.model, "finite_throughout": ok_finite,
+           "recovered": recovered,
            "flame_before": before["flame_particles"], "flame_during": during["flame_particles"],
            "flame_after": after["flame_particles"],
            "height_before_m": before["flame_height_m"], "height_after_m": after["flame_height_m"],

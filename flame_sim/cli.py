@@ -25,7 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--config", help="YAML of parameter overrides")
     run.add_argument("--model", choices=MODELS,
                      help="the flame model (default: the scene's, else 'physical'); with it the "
-                          "scene's block for that model applies (the physical model: 1.5 mm, the candle 1.45 mm)")
+                          "scene's block for that model applies (the physical model: 1.5 mm, "
+                          "the candle 1.45 mm)")
     run.add_argument("--duration", type=float, help="simulated seconds (default: the scene's)")
     run.add_argument("--seed", type=int, default=0)
     run.add_argument("--max-particles", type=int)

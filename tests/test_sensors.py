@@ -206,7 +206,8 @@ def whole_frame_colour(frames, blur, cam_settings):
     hit_t = np.full(n, np.inf)
     for k, (x, t) in enumerate(frames):
         if len(t):
-            w = srgb_to_linear(blackbody_rgb(np.asarray(t))) * opacity(np.asarray(t), T_AMB)[:, None]
+            t = np.asarray(t)
+            w = srgb_to_linear(blackbody_rgb(t)) * opacity(t, T_AMB)[:, None]
             C.splat_sprites(np.ascontiguousarray(cam.to_optical(x)), np.ascontiguousarray(w),
                             SPRITE_SCALE * 0.003, CORE_FRACTION, cam.focal_px,
                             *cam.principal_point, cam.width, cam.height, hit_t, light,

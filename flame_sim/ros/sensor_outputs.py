@@ -260,6 +260,7 @@ class SensorOutputs:
         except ValueError as exc:
             self.node.throttle.warn(f"pose:{exc}", f"{exc}; pose refused")
             return
+
         def mount(suite):
             target = suite.thermal if cam == "thermal" else suite.colour
             target.camera = target.camera.with_pose(position, quaternion)

@@ -78,7 +78,8 @@ class Diagnostics:
             for name in ("thermal", "colour"):
                 extra[f"{name}_rate_hz"] = rates.get(name, 0.0)
             extra["sensor_snapshots_dropped"] = self.sensors.dropped
-            extra["sensors_priority"] = f"{self.sensors.priority} ({self.sensors.applied_priority})"
+            extra["sensors_priority"] = (f"{self.sensors.priority} "
+                                         f"({self.sensors.applied_priority})")
         cloud = self.publisher.output(FlameCloud)
         if cloud is not None:
             extra["cloud_build_ms"] = 1e3 * cloud.build_s
