@@ -7,12 +7,15 @@ the two final states bit for bit: every particle field, the counters, the monito
 (ledger), the time and the step count.
 
 When every case is identical, the pair of code fingerprints (provenance.engine_fingerprint) is
-added to bench/results/equivalence.json. bench/stale.py then counts results stamped on the base
-engine as current on this one: a refactor, a faster loop that does the same arithmetic in the
-same order, or a corrected help string needs no rerun of the studies, and the record says
-which cases proved it. A case that differs in any bit records nothing.
+added to bench/results/equivalence.json, with the author's word on the speed: `--speed same`
+(a refactor, a corrected help string: the compiled kernels do the same work) or `--speed
+changed` (a faster loop that does the same arithmetic in the same order). bench/stale.py then
+counts results stamped on the base engine as current on this one, except, after a speed
+change, the timings in them: those results are listed as stale with "same output", since only
+their wall times are the older code's. A case that differs in any bit records nothing.
 
-Run: python bench/equivalence.py --base <commit> [--sim-s 0.3] [--threads 1 2] [--scenes ...]
+Run: python bench/equivalence.py --base <commit> --speed same|changed [--sim-s 0.3]
+     [--threads 1 2] [--scenes ...]
 """
 from __future__ import annotations
 
@@ -131,13 +134,13 @@ def compare(base, cases, sim_s, thread_counts) -> list:
     return rows
 
 
-def record(base, rows, sim_s, path=None) -> dict:
+def record(base, rows, sim_s, speed, path=None) -> dict:
     """Append a proof to `path` (RECORD by default; only called when every case is
     identical)."""
     path = path or RECORD
     commit = _git("rev-parse", f"{base}^{{commit}}")
     entry = {"base_commit": commit, "base_fingerprint": engine_fingerprint(commit),
-             "fingerprint": engine_fingerprint(None), "sim_s": sim_s,
+             "fingerprint": engine_fingerprint(None), "speed": speed, "sim_s": sim_s,
              "cases": [f"{s}/{m}/{t} thread{'s' if t > 1 else ''}" for s, m, t, _ in rows],
              "created_utc": _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
              "machine": machine(), "command": "python bench/equivalence.py " +
@@ -157,36 +160,50 @@ def load_records(path=None) -> list:
     return data if isinstance(data, list) else []
 
 
-def proven_same(then: str | None, now: str | None, path=None) -> bool:
-    """Is the engine code `now` proven to give exactly the output of the code `then`, through
-    a chain of recorded proofs (each identical on every case it ran)?"""
+def proof(then: str | None, now: str | None, path=None) -> str | None:
+    """How the engine code `now` is proven to give exactly the output of the code `then`,
+    through a chain of recorded proofs: "same" where a chain of `--speed same` records links
+    them (or the codes are equal), "changed" where only a chain through a speed change does
+    (a record without the word counts as one), None where none does."""
     if not then or not now:
-        return False
+        return None
     if then == now:
-        return True
-    links = {}
+        return "same"
+    links = {"same": {}, "any": {}}
     for r in load_records(path):
         if not isinstance(r, dict):
             continue
         a, b = r.get("base_fingerprint"), r.get("fingerprint")
-        if a and b:
-            links.setdefault(a, set()).add(b)
-            links.setdefault(b, set()).add(a)
-    seen, todo = {then}, [then]
-    while todo:
-        for nxt in links.get(todo.pop(), ()):
-            if nxt == now:
-                return True
-            if nxt not in seen:
-                seen.add(nxt)
-                todo.append(nxt)
-    return False
+        if not (isinstance(a, str) and isinstance(b, str) and a and b):
+            continue
+        kinds = ("same", "any") if r.get("speed") == "same" else ("any",)
+        for kind in kinds:
+            links[kind].setdefault(a, set()).add(b)
+            links[kind].setdefault(b, set()).add(a)
+    for kind, answer in (("same", "same"), ("any", "changed")):
+        seen, todo = {then}, [then]
+        while todo:
+            for nxt in links[kind].get(todo.pop(), ()):
+                if nxt == now:
+                    return answer
+                if nxt not in seen:
+                    seen.add(nxt)
+                    todo.append(nxt)
+    return None
+
+
+def proven_same(then: str | None, now: str | None, path=None) -> bool:
+    """Is the output of code `now` proven to be that of code `then` (at any speed)?"""
+    return proof(then, now, path) is not None
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--base", required=True, help="the commit whose engine is the reference")
+    ap.add_argument("--speed", required=True, choices=("same", "changed"),
+                    help="the author's word: does the change alter the engine's speed? "
+                         "('changed' keeps the older results' timings marked stale)")
     ap.add_argument("--sim-s", type=float, default=0.3, help="simulated seconds per case")
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--scenes", nargs="+", default=None)
@@ -203,7 +220,7 @@ def main(argv=None) -> int:
               f"{'identical' if not diff else 'DIFFERENT: ' + ', '.join(diff)}")
     same = all(not d for *_, d in rows)
     if same and not a.no_record:
-        entry = record(a.base, rows, a.sim_s, a.record)
+        entry = record(a.base, rows, a.sim_s, a.speed, a.record)
         print(f"recorded: {entry['base_fingerprint'][:12]} -> {entry['fingerprint'][:12]} "
               f"in {a.record or RECORD}")
     print("identical" if same else "different: nothing recorded")

@@ -5,7 +5,8 @@ Prints one `stale: <file> (<commit>)` line per results file under bench/results 
 than the last commit touching flame_sim/engine, or an engine tree with uncommitted changes,
 unless the engine's code is the same as at the stamp's commit (provenance.engine_fingerprint:
 the syntax trees without docstrings, so comments and docstrings do not count) or is proven to
-give exactly its output (bench/equivalence.py's records in bench/results/equivalence.json);
+give exactly its output (bench/equivalence.py's records in bench/results/equivalence.json;
+after a proven speed change a result with timings stays listed, marked "same output");
 `(unstamped)` where no stamp names the file. Always exits 0: it informs, it does not fail.
 `--all` also prints `current: <file> (<commit>)` lines (with `, quick` for smoke-test runs and
 `, same code` where the commit differs but the code, or its output, does not).
@@ -23,7 +24,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from equivalence import proven_same  # noqa: E402
+from equivalence import proof  # noqa: E402
 from provenance import (META_SUFFIX, REPO, _git, engine_commit,  # noqa: E402
                         engine_fingerprint, read_stamps, results_files)
 
@@ -38,6 +39,11 @@ LEGACY_PREFIXES = {"accuracy": "accuracy", "economy": "economy", "engine_speed":
 OLD_ENGINE_PATHS = [f"flame_sim/{m}.py" for m in (
     "_numba_cache", "combustion", "config", "kernels", "model", "neighbors", "particles",
     "resampling", "simulation", "solids", "sph", "threads")]
+
+
+# Studies whose outputs hold no wall time: after a proven speed change their results stay
+# current (every other study's files have a timing column or line somewhere).
+TIMING_FREE_STUDIES = ("accuracy", "merge_spacing", "physics")
 
 
 def label(meta: dict) -> str:
@@ -57,23 +63,29 @@ def report(results_dir, show_all=False) -> list:
             continue
         current = (meta.get("engine_commit") == now["commit"] and not meta.get("engine_dirty")
                    and not now["dirty"])
-        same_code = not current and same_engine_code(meta)
-        if not current and not same_code:
+        same = None if current else same_engine_code(meta)
+        if same == "changed" and meta.get("study") not in TIMING_FREE_STUDIES:
+            lines.append(f"stale: {rel} ({label(meta)}, same output: only its timings are "
+                         "the older code's)")
+        elif not current and not same:
             lines.append(f"stale: {rel} ({label(meta)})")
         elif show_all:
             lines.append(f"current: {rel} ({label(meta)}{', quick' if meta.get('quick') else ''}"
-                         f"{', same code' if same_code else ''})")
+                         f"{', same code' if same else ''})")
     return lines
 
 
-def same_engine_code(meta: dict) -> bool:
-    """Is the engine's code now (the working tree) the code of the stamp's clean commit?"""
+def same_engine_code(meta: dict) -> str | None:
+    """Is the engine's code now (the working tree) the code of the stamp's clean commit, or
+    proven to give its output? "same" (the same code, or proven at the same speed),
+    "changed" (proven through a speed change: equivalence.proof), None (neither)."""
     commit = meta.get("engine_commit")
     if not commit or meta.get("engine_dirty") or commit == "unknown":
-        return False
+        return None
     then = engine_fingerprint(commit)
-    now = engine_fingerprint(None)
-    return then is not None and (then == now or proven_same(then, now))
+    if then is None:
+        return None
+    return proof(then, engine_fingerprint(None))
 
 
 def _display(path: Path) -> str:
