@@ -8,7 +8,8 @@ neither build's cache is the other's), and keeps what the child measured:
 - the dam break of bench/peers.py (plain WCSPH, the working tree's scene for both sides) at
   about 2.7k and 10.6k fluid particles: particle-steps per second over a fixed number of
   steps after a warm-up, on one thread and on two (FLAME_SIM_THREADS);
-- the candle at the paper's resolution (1.45 mm), paper and physical model, one thread:
+- the candle at the paper's resolution (1.45 mm), paper and physical model, one thread, and
+  the merge at 1.5 mm, physical model, two threads (the thread rule fixed, as for the dams):
   microseconds per step and per particle-step over 0.3 s after a 0.5 s spin-up. The two
   builds round differently (the sums run in another order), so their flames drift apart and
   the particle counts differ a little: the cost per particle-step is the figure to compare.
@@ -31,13 +32,14 @@ sys.path.insert(0, str(REPO / "bench"))
 import side_by_side  # noqa: E402
 from provenance import stamp  # noqa: E402
 
-# name: (kind, size or spacing, threads)
+# name: (kind, size or spacing, threads, scene)
 CASES = {
-    "dam break 2.7k, 1 thread": ("dam", 2744, 1),
-    "dam break 10.6k, 1 thread": ("dam", 10648, 1),
-    "dam break 10.6k, 2 threads": ("dam", 10648, 2),
-    "candle paper 1.45 mm": ("paper", 0.00145, 1),
-    "candle physical 1.45 mm": ("physical", 0.00145, 1),
+    "dam break 2.7k, 1 thread": ("dam", 2744, 1, None),
+    "dam break 10.6k, 1 thread": ("dam", 10648, 1, None),
+    "dam break 10.6k, 2 threads": ("dam", 10648, 2, None),
+    "candle paper 1.45 mm": ("paper", 0.00145, 1, "candle"),
+    "candle physical 1.45 mm": ("physical", 0.00145, 1, "candle"),
+    "merge physical 1.5 mm, 2 threads": ("physical", 0.0015, 2, "merge"),
 }
 DAM_PARTICLE_STEPS = 3e6   # steps = this / particles, so each case runs a few seconds
 SPIN_UP_S = 0.5
@@ -47,7 +49,7 @@ WINDOW_S = 0.3
 def child(repo: str, name: str):
     """Runs in the checkout `repo` (its flame_sim first on the path): one case, JSON out."""
     sys.path.insert(0, repo)
-    kind, size, _ = CASES[name]
+    kind, size, _, scene = CASES[name]
     if kind == "dam":
         from common import simulation
         from peers import engine_scene
@@ -62,7 +64,7 @@ def child(repo: str, name: str):
     else:
         from flame_sim.engine.config import load_scene
         from flame_sim.engine.simulation import Simulation
-        sim = Simulation(load_scene("candle", {"model": kind, "particle_spacing_m": size}))
+        sim = Simulation(load_scene(scene, {"model": kind, "particle_spacing_m": size}))
         sim.advance(SPIN_UP_S)
         steps0 = sim.steps
         t0 = time.perf_counter()
@@ -81,6 +83,7 @@ def child(repo: str, name: str):
 def run_child(repo: Path, name: str, cache: Path) -> dict:
     result = side_by_side.run_child(
         __file__, repo, (name,), cache, FLAME_SIM_THREADS=str(CASES[name][2]),
+        FLAME_SIM_THREAD_RULE="fixed",
         NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
     if not Path(result.pop("engine")).resolve().is_relative_to(repo.resolve()):
         raise RuntimeError(f"{name}: the child ran another checkout's engine")

@@ -29,9 +29,6 @@ GAS_VELOCITY_SHARE = 1.0
 _BLOCKED = 1
 _EMITTED = 2
 _FAR_M = 1000.0
-# Sites of slack in _column_span: far above the rounding of z / d (about 1e-10 sites even at
-# 1,000 m from the origin), far below a site.
-_SPAN_SLACK = 1e-6
 
 
 @njit(inline="always", cache=True)
@@ -92,18 +89,6 @@ def _claim(sites, b, ix, iy, iz, gen, state):
     sites.state[b] = state
 
 
-@njit(inline="always", cache=True)
-def _column_span(z, bz, left, inv_d, reach):
-    """The offsets oz in [-reach, reach] of the sites bz + oz whose height is within
-    sqrt(left) of z, widened by _SPAN_SLACK sites each way so that rounding never drops one
-    (the caller's distance test decides)."""
-    half = np.sqrt(left) * inv_d + _SPAN_SLACK
-    centre = z * inv_d - bz
-    lo = max(-reach, np.int64(np.ceil(centre - half)))
-    hi = min(reach, np.int64(np.floor(centre + half)))
-    return lo, hi
-
-
 @njit(cache=True)
 def drop_ghosts(f, n):
     """Remove every ghost particle (stable order); returns the new count."""
@@ -145,7 +130,13 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
     block2 = (BLOCK_FRACTION * d) ** 2
     # every site claimed below is within 1.5 d of a particle within 2h of the gas's box
     box = _dense_box(lo, hi, 2.0 * h + 2.0 * d, inv_d, sites.stamp.shape[0])
-    # 1. sites taken by gas, or by solids near the gas
+    # 1. sites taken by gas, or by solids near the gas. The squared offsets along each axis
+    # are computed once per particle, not per site (a quarter of the rebuild's time); the
+    # sums are the ones a site-by-site test makes, in the same order, so the shell is the same
+    dense, x0, y0, z0, ny, nz = box
+    bx2 = np.empty(3)
+    by2 = np.empty(3)
+    bz2 = np.empty(3)
     for i in range(n):
         if not _placeable(f, i):
             continue
@@ -159,49 +150,70 @@ def regenerate_ghosts(f, counters, sites, c, capacity):
         bx = np.int64(np.round(f.x[i, 0] * inv_d))
         by = np.int64(np.round(f.x[i, 1] * inv_d))
         bz = np.int64(np.round(f.x[i, 2] * inv_d))
-        for ox in range(-1, 2):
-            for oy in range(-1, 2):
-                for oz in range(-1, 2):
-                    e0 = (bx + ox) * d - f.x[i, 0]
-                    e1 = (by + oy) * d - f.x[i, 1]
-                    e2 = (bz + oz) * d - f.x[i, 2]
-                    if e0 * e0 + e1 * e1 + e2 * e2 >= block2:
+        for o in range(3):
+            e = (bx + o - 1) * d - f.x[i, 0]
+            bx2[o] = e * e
+            e = (by + o - 1) * d - f.x[i, 1]
+            by2[o] = e * e
+            e = (bz + o - 1) * d - f.x[i, 2]
+            bz2[o] = e * e
+        for ox in range(3):
+            for oy in range(3):
+                in_plane = bx2[ox] + by2[oy]
+                if in_plane >= block2:
+                    continue
+                for oz in range(3):
+                    if in_plane + bz2[oz] >= block2:
                         continue
-                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen, box)
+                    sx = bx + ox - 1
+                    sy = by + oy - 1
+                    sz = bz + oz - 1
+                    b = _slot(sites, sx, sy, sz, gen, box)
                     if sites.stamp[b] != gen:
-                        _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _BLOCKED)
+                        _claim(sites, b, sx, sy, sz, gen, _BLOCKED)
     # 2. every free site within h of a gas particle, with the kernel-weighted mean velocity
-    # of the gas around it (the ambient next to the gas moves with it: no lid on a plume)
+    # of the gas around it (the ambient next to the gas moves with it: no lid on a plume);
+    # squared offsets once per particle as in 1, and each site of a column tested in turn
+    # (cheaper on these machines than bounding the column with a square root)
     reach = int(h * inv_d + 0.5)
     h2 = h * h
     listed = 0
+    span = 2 * reach + 1
+    ex = np.empty(span)
+    ey = np.empty(span)
+    ez = np.empty(span)
     for i in range(n):
         if f.solid[i] != GAS or not _placeable(f, i):
             continue
         bx = np.int64(np.round(f.x[i, 0] * inv_d))
         by = np.int64(np.round(f.x[i, 1] * inv_d))
         bz = np.int64(np.round(f.x[i, 2] * inv_d))
-        for ox in range(-reach, reach + 1):
-            e0 = (bx + ox) * d - f.x[i, 0]
-            if e0 * e0 >= h2:
+        for o in range(span):
+            e = (bx + o - reach) * d - f.x[i, 0]
+            ex[o] = e * e
+            e = (by + o - reach) * d - f.x[i, 1]
+            ey[o] = e * e
+            e = (bz + o - reach) * d - f.x[i, 2]
+            ez[o] = e * e
+        for ox in range(span):
+            if ex[ox] >= h2:
                 continue
-            for oy in range(-reach, reach + 1):
-                e1 = (by + oy) * d - f.x[i, 1]
-                # the skips drop only sites the test below would reject (rounding is
-                # monotone: r2 >= e0^2 + e1^2 as computed), so the shell is the same
-                in_plane = e0 * e0 + e1 * e1
+            for oy in range(span):
+                in_plane = ex[ox] + ey[oy]
                 if in_plane >= h2:
                     continue
-                # only the column's sites that can lie within h
-                oz_lo, oz_hi = _column_span(f.x[i, 2], bz, h2 - in_plane, inv_d, reach)
-                for oz in range(oz_lo, oz_hi + 1):
-                    e2 = (bz + oz) * d - f.x[i, 2]
-                    r2 = e0 * e0 + e1 * e1 + e2 * e2
+                sx = bx + ox - reach
+                sy = by + oy - reach
+                # in a dense box the column's sites are consecutive slots
+                column = ((sx - x0) * ny + (sy - y0)) * nz + (bz - reach - z0)
+                for oz in range(span):
+                    r2 = in_plane + ez[oz]
                     if r2 >= h2:
                         continue
-                    b = _slot(sites, bx + ox, by + oy, bz + oz, gen, box)
+                    sz = bz + oz - reach
+                    b = column + oz if dense else _slot(sites, sx, sy, sz, gen, box)
                     if sites.stamp[b] != gen:
-                        _claim(sites, b, bx + ox, by + oy, bz + oz, gen, _EMITTED)
+                        _claim(sites, b, sx, sy, sz, gen, _EMITTED)
                         sites.vsum[b, 0] = 0.0
                         sites.vsum[b, 1] = 0.0
                         sites.vsum[b, 2] = 0.0
