@@ -25,10 +25,10 @@ import json
 import os
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import side_by_side  # noqa: E402
 from provenance import REPO, _git, engine_fingerprint, machine  # noqa: E402
 
 RECORD = REPO / "bench" / "results" / "equivalence.json"
@@ -110,27 +110,19 @@ def compare(base, cases, sim_s, thread_counts) -> list:
     if not commit:
         raise SystemExit(f"equivalence: no commit {base!r}")
     rows = []
-    with tempfile.TemporaryDirectory(prefix="flame_sim_equiv_") as tmp:
-        tmp = Path(tmp)
-        worktree = tmp / "base"
-        subprocess.run(["git", "worktree", "add", "--detach", str(worktree), commit], cwd=REPO,
-                       check=True, capture_output=True)
-        try:
-            for threads in thread_counts:
-                dumps = {}
-                for label, root, cache in (("base", worktree, tmp / "cache-base"),
-                                           ("tree", REPO, None)):
-                    out = tmp / f"{label}-{threads}"
-                    out.mkdir()
-                    run_tree(root, cases, sim_s, threads, out, cache)
-                    dumps[label] = out
-                for scene, model in cases:
-                    name = f"{scene}-{model}.npz"
-                    rows.append((scene, model, threads,
-                                 differences(dumps["base"] / name, dumps["tree"] / name)))
-        finally:
-            subprocess.run(["git", "worktree", "remove", "--force", str(worktree)], cwd=REPO,
-                           capture_output=True)
+    with side_by_side.base_checkout(commit) as (tmp, worktree):
+        for threads in thread_counts:
+            dumps = {}
+            for label, root, cache in (("base", worktree, tmp / "cache-base"),
+                                       ("tree", REPO, None)):
+                out = tmp / f"{label}-{threads}"
+                out.mkdir()
+                run_tree(root, cases, sim_s, threads, out, cache)
+                dumps[label] = out
+            for scene, model in cases:
+                name = f"{scene}-{model}.npz"
+                rows.append((scene, model, threads,
+                             differences(dumps["base"] / name, dumps["tree"] / name)))
     return rows
 
 

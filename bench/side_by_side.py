@@ -68,3 +68,29 @@ def run_child(script: str, repo: Path, args, cache: Path, **env) -> dict:
         raise RuntimeError(f"{repo} {' '.join(map(str, args))}: "
                            f"{done.stderr.strip()[-600:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def run_engine_child(script: str, repo: Path, args, cache: Path, **env) -> dict:
+    """run_child for a child that reports the flame_sim it imported (`engine`): refused if
+    that is not the checkout's own."""
+    result = run_child(script, repo, args, cache, **env)
+    if not Path(result.pop("engine")).resolve().is_relative_to(Path(repo).resolve()):
+        raise RuntimeError(f"{' '.join(map(str, args))}: the child ran another checkout's "
+                           "engine")
+    return result
+
+
+def interleaved_rounds(base: str, rounds: int, cases, run_case) -> list:
+    """Rounds of A B A B: in each, every case runs on the base commit's worktree and then on
+    the working tree, each side with its own numba cache; run_case(repo, case, cache) gives a
+    dict. Returns one {case: {"base": ..., "head": ...}} a round, printing each as it ends."""
+    out = []
+    with base_checkout(base) as (tmp, worktree):
+        for k in range(rounds):
+            r = {}
+            for case in cases:
+                r[case] = {"base": run_case(worktree, case, tmp / "cache_base"),
+                           "head": run_case(REPO, case, tmp / "cache_head")}
+            out.append(r)
+            print(f"round {k}: {json.dumps(r)}", flush=True)
+    return out

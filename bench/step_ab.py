@@ -81,13 +81,10 @@ def child(repo: str, name: str):
 
 
 def run_child(repo: Path, name: str, cache: Path) -> dict:
-    result = side_by_side.run_child(
+    return side_by_side.run_engine_child(
         __file__, repo, (name,), cache, FLAME_SIM_THREADS=str(CASES[name][2]),
         FLAME_SIM_THREAD_RULE="fixed",
         NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
-    if not Path(result.pop("engine")).resolve().is_relative_to(repo.resolve()):
-        raise RuntimeError(f"{name}: the child ran another checkout's engine")
-    return result
 
 
 def cost(result: dict) -> float:
@@ -109,15 +106,7 @@ def main(argv=None) -> int:
         return 0
     base, out = a.base, a.out
     lines = [side_by_side.header("engine step", base)]
-    rounds = []
-    with side_by_side.base_checkout(base) as (tmp, worktree):
-        for k in range(a.rounds):
-            r = {}
-            for name in CASES:
-                r[name] = {"base": run_child(worktree, name, tmp / "cache_base"),
-                           "head": run_child(REPO, name, tmp / "cache_head")}
-            rounds.append(r)
-            print(f"round {k}: {json.dumps(r)}", flush=True)
+    rounds = side_by_side.interleaved_rounds(base, a.rounds, CASES, run_child)
     for name in CASES:
         b = [r[name]["base"] for r in rounds]
         h = [r[name]["head"] for r in rounds]

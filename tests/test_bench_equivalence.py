@@ -106,6 +106,7 @@ def test_the_working_tree_reproduces_its_own_commit_end_to_end(tmp_path):
     # the engine of HEAD in a worktree against the working tree's, one short case; a tree
     # with uncommitted engine changes may differ, so then only the run is checked
     record = tmp_path / "equivalence.json"
+    worktrees = provenance._git("worktree", "list")
     res = subprocess.run([sys.executable, str(REPO / "bench" / "equivalence.py"), "--base",
                           "HEAD", "--speed", "same", "--scenes", "candle", "--models",
                           "physical", "--threads", "1", "--sim-s", "0.02", "--record",
@@ -118,5 +119,4 @@ def test_the_working_tree_reproduces_its_own_commit_end_to_end(tmp_path):
         entry = json.loads(record.read_text())[-1]
         assert entry["fingerprint"] == provenance.engine_fingerprint(None)
         assert entry["cases"] == ["candle/physical/1 thread"]
-    worktrees = provenance._git("worktree", "list")
-    assert "flame_sim_equiv_" not in worktrees  # the temporary worktree is gone
+    assert provenance._git("worktree", "list") == worktrees  # the temporary one is gone
