@@ -95,12 +95,19 @@ def declare_node_parameters(node):
 
 def load_scene_and_declare_model(node):
     """The scene with config_file and every -p model value applied; the model coefficients
-    declared with the scene's values as defaults (a bad value raises, naming it)."""
+    declared with the scene's values as defaults (a bad value raises, naming it).
+
+    `model` is declared first and, where it is set, the scene is read again for that model
+    before the rest are declared: their defaults are then the chosen model's, so a value
+    given with -p that equals the other model's default still applies (the candle's physical
+    1.45 mm given with `model:=paper`, whose default is 3 mm, once ran at 3 mm)."""
     scene_name = node.get_parameter("scene").value
     base = load_overrides(node.get_parameter("config_file").value or None, "config_file")
     scene = load_scene(scene_name, base)
     overrides = dict(base)
-    for name, f in FIELDS.items():
+    order = ["model"] + [name for name in FIELDS if name != "model"]
+    for name in order:
+        f = FIELDS[name]
         meta = f.metadata
         default = getattr(scene.parameters, name)
         desc = descriptor(name, default, meta["description"], meta["unit"],
@@ -110,6 +117,8 @@ def load_scene_and_declare_model(node):
         value = node.declare_parameter(name, default, desc).value
         if value != default:
             overrides[name] = value
+            if name == "model":
+                scene = load_scene(scene_name, overrides)
     return load_scene(scene_name, overrides) if overrides != base else scene
 
 
