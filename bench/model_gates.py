@@ -132,11 +132,31 @@ def light_across(sim, window, edges=MERGE_EDGES):
     return np.convolve(light, np.ones(3) / 3, mode="same"), float(np.mean(heights))
 
 
-def light_peaks(smooth):
-    """The profile's peaks: local maxima above half the highest."""
+# A maximum counts as a peak of its own only if the light dips between it and its neighbour
+# peak by this share of the highest (a prominence, as in topography): the merged flame's
+# broad top has ripples of 1-2 % that are no second flame, while wicks 8 mm apart dip 16 %
+# between their flames and 10 mm apart 51 % (bench/results/merge_spacing.csv)
+PEAK_PROMINENCE = 0.1
+
+
+def light_peaks(smooth, prominence=PEAK_PROMINENCE):
+    """The profile's peaks: local maxima above half the highest, two neighbouring ones merged
+    (the higher kept) unless the light between them dips below the lower by `prominence` of
+    the highest."""
     top = smooth.max() if smooth.size else 0.0
-    return [i for i in range(1, len(smooth) - 1)
-            if smooth[i] >= smooth[i - 1] and smooth[i] > smooth[i + 1] and smooth[i] > 0.5 * top]
+    peaks = [i for i in range(1, len(smooth) - 1)
+             if smooth[i] >= smooth[i - 1] and smooth[i] > smooth[i + 1] and smooth[i] > 0.5 * top]
+    merged = True
+    while merged and len(peaks) > 1:
+        merged = False
+        for k in range(len(peaks) - 1):
+            a, b = peaks[k], peaks[k + 1]
+            valley = smooth[a:b + 1].min()
+            if min(smooth[a], smooth[b]) - valley < prominence * top:
+                peaks.pop(k + 1 if smooth[a] >= smooth[b] else k)
+                merged = True
+                break
+    return peaks
 
 
 def merge_profile(model, spin_up, window, edges=MERGE_EDGES):

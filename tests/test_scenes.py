@@ -118,6 +118,18 @@ def test_two_flames_merge_into_one_taller_flame():
     assert merged_height > 1.1 * single_height
 
 
+def test_a_ripple_on_a_broad_top_is_one_peak_and_a_dip_between_flames_two():
+    """The merge measure's peaks (bench/model_gates.light_peaks): maxima a 1-2 % ripple apart
+    are one flame's broad top; a 16 % dip (wicks 8 mm apart) or a deep one are two flames."""
+    top = np.array([0.0, 0.15, 0.45, 0.76, 0.88, 0.87, 0.95, 1.0, 0.84, 0.44, 0.0])
+    assert model_gates.light_peaks(top) == [7]
+    for dip in (0.84, 0.5, 0.0):
+        two = np.array([0.0, 0.5, 1.0, dip, 0.98, 0.4, 0.0])
+        assert model_gates.light_peaks(two) == [2, 4]
+    three = np.array([0.0, 1.0, 0.3, 0.9, 0.88, 0.92, 0.2, 0.8, 0.0])
+    assert model_gates.light_peaks(three) == [1, 5, 7]
+
+
 def test_the_merge_measure_sees_two_flames_on_wicks_20_mm_apart():
     """The same measure fails where the flames do not merge: wicks 20 mm apart (the scene's
     first spacing), two 0.8 cm flames with air between them."""
