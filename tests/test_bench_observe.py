@@ -79,7 +79,7 @@ def test_roper_length_from_a_fuel_flow():
     afr = s_molar * physics.AIR_MOLAR_MASS / 0.04410
     expected = 1330.0 * 5e-6 / np.log(1.0 + 1.0 / s_molar)
     assert float(physics.roper_length(q_w, 46.35e6, afr, 0.04410)) == pytest.approx(expected)
-    # linear in the fuel flow; the candle's 60 W of paraffin: about 2.4 cm
+    # linear in the fuel flow; a 60 W candle of paraffin: about 2.4 cm
     assert float(physics.roper_length(2 * q_w, 46.35e6, afr, 0.04410)) == \
         pytest.approx(2 * expected)
     assert 0.022 < float(physics.roper_length(60.0, 43e6, 15.0)) < 0.025

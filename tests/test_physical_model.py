@@ -99,8 +99,10 @@ def test_a_source_releases_its_set_heat_and_the_books_balance():
     assert abs(books["heat_imbalance"]) < 1e-6 and abs(books["fuel_imbalance"]) < 1e-6
     assert books["heat_radiated_j"] > 0.05 * books["heat_released_j"]  # a sooty flame's loss
     q = sim.statistics()["heat_release_w"]
-    # the scene sets 60 W; 2-4 % of the fuel is still in the gas or leaves unburnt
-    assert 0.9 * 60.0 < q < 1.05 * 60.0
+    # the scene's set point (72 W); 2-4 % of the fuel is still in the gas or leaves unburnt
+    set_point = sim.bodies["wick"].spec.heat_release_w
+    assert set_point == 72.0
+    assert 0.9 * set_point < q < 1.05 * set_point
 
 
 def test_a_source_emits_pure_fuel_vapour_at_its_set_rate_from_its_surface():

@@ -89,9 +89,11 @@ def test_wind_moves_the_flame_downwind_and_shortens_it(model):
     assert windy_x - calm_x > 0.004                    # leans several mm along +x
     # shorter: the paper model's flame by 6-9 % (0.915 of its calm height on a warm numba
     # cache, 0.941 freshly compiled, whose rounding sends the flicker elsewhere), the physical
-    # model's by about 30 %
+    # model's by about 25 %
     assert windy_h < (0.96 if model == "paper" else 0.85) * calm_h
-    assert windy_n < 0.8 * calm_n                      # and smaller: its heat is blown away
+    # and smaller: its heat is blown away (the physical flame, 0.9 cm wide on its solids'
+    # true surfaces, keeps 0.85 of its flame particles; 0.8 and less when it was 0.8 cm)
+    assert windy_n < (0.8 if model == "paper" else 0.9) * calm_n
     # stands up again: taller than in the wind, and near its calm height (the physical flame's
     # calm window still holds its forming overshoot, 10-20 % above its steady height)
     after_h = np.median(_window(rows, 3.8, 4.5, 2))
@@ -102,10 +104,11 @@ def test_wind_moves_the_flame_downwind_and_shortens_it(model):
 def test_two_flames_merge_into_one_taller_flame():
     """Issue 8's merge gate as a user sees it (bench/model_gates.py's measure: the flame
     particles' light T^4 above mid-height across x, time-averaged), default model at its
-    scene's resolution: the light has one peak across the wicks, and the merged flame stands taller
-    than one candle's: 1.22x here; the test asks 1.1x, since a 1 s window's height moves by
-    about 5 % with the rounding of the build, and the gate's 1.2x is bench/model_gates.py's to
-    report. Two flames side by side stand 1.08x (the test below's spacing)."""
+    scene's resolution: the light has one peak across the wicks (a broad top: its ripples
+    are 1-2 %), and the merged flame stands taller than one candle's: 1.22x here; the test
+    asks 1.1x, since a 1 s window's height moves by about 5 % with the rounding of the build,
+    and the gate's 1.2x is bench/model_gates.py's to report. Two flames side by side stand
+    1.04x (the test below's spacing)."""
     merge = Simulation(load_scene("merge"))
     merge.advance(1.0)
     light, merged_height = model_gates.light_across(merge, 1.0)

@@ -11,8 +11,10 @@ at a time, at the site on its surface with the most room; the emitted mass is th
 exactly, with any wait for room carried over (`Sources.owed`).
 
 Sites are one spacing outside each surface particle of the source, along the outward normal
-of the solid's own particles (the direction away from its neighbours), and never nearer than
-0.9 spacings to any solid particle (`emission_sites`).
+of the solid's own particles (the direction away from its neighbours), never nearer than 0.9
+spacings to any solid particle, and never inside the source's own shape (`emission_sites`):
+a hollow solid's inner surface has normals into its cavity, and vapour emitted there was
+trapped, compressed, and held every step to the acoustic limit (the 1 mm candle).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from .particles import GAS
+from .surface_sampling import depth_below_surface
 
 # A site takes a new particle only if the nearest gas particle is at least this many spacings
 # away (resampling's near-duplicate distance is 0.6): less would spike the density.
@@ -42,12 +45,15 @@ def outward_normals(local: np.ndarray, spacing: float) -> tuple[np.ndarray, np.n
 
 
 def emission_sites(local: np.ndarray, spacing: float, all_solids_world: np.ndarray,
-                   to_world) -> np.ndarray:
+                   to_world, shape: str, size) -> np.ndarray:
     """The source's emission sites in its own frame: one spacing out along each surface
     particle's outward normal, kept where no solid particle (of any solid, at the set-up
-    poses; `to_world` maps the source's frame to the world) is nearer than 0.9 spacings."""
+    poses; `to_world` maps the source's frame to the world) is nearer than 0.9 spacings and
+    the point is outside the source's own shape (`shape`, `size`: a hollow solid's cavity
+    is inside)."""
     normal, surface = outward_normals(local, spacing)
     sites = local[surface] + spacing * normal[surface]
+    sites = sites[depth_below_surface(shape, size, sites) <= 0.0]
     if len(sites) == 0:
         return sites
     world = to_world(sites)

@@ -24,6 +24,7 @@ def _p(default, unit, description, lo=None, hi=None, choices=None, runtime=True)
 LAPLACIANS = ("mueller", "brookshaw")
 PRECISIONS = ("float64", "float32")
 MODELS = ("physical", "paper")
+SOLID_SAMPLINGS = ("lattice", "surface")
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,12 @@ class ModelParameters:
                                    1e-3, 1e4, runtime=False)
     precision: str = _p("float64", "", "floating point type of the particle state",
                         choices=PRECISIONS, runtime=False)
+    solid_sampling: str = _p("lattice", "", "how a solid becomes particles: 'lattice' (the "
+                             "first version's cubic lattice centred on the shape, whose outer "
+                             "layer lies up to a spacing inside it) or 'surface' (the outer "
+                             "layer on the true surface at every spacing: the physical model's; "
+                             "engine/surface_sampling.py)", choices=SOLID_SAMPLINGS,
+                             runtime=False)
     # --- base SPH (MODEL.md 1) ---
     sound_speed_m_s: float = _p(4.0, "m/s", "numerical sound speed c; stiffness k = c^2",
                                 0.05, 1000.0)
@@ -179,6 +186,9 @@ MODEL_DEFAULTS = {
     # the diffusivities are a hot gas's rho D over rho_0 (README, "Transport"): what a flame's
     # mixing needs from a model whose gas has the ambient density everywhere
     "physical": {"gas_heat_capacity_j_kg_k": 1350.0, "min_flame_fuel": 0.005,
+                 # the wick and the wax the same size at every spacing, and no slot between
+                 # them for gas to be trapped in (engine/surface_sampling.py)
+                 "solid_sampling": "surface",
                  "heat_diffusivity_k_h": 5.0e-5, "fuel_diffusivity_k_f": 2.0e-8,
                  "kinematic_viscosity_m2_s": 1e-4,
                  # the resampling's cadence in time: by steps, a shorter step resampled more

@@ -24,10 +24,13 @@ from .models import paper, physical
 from .particles import (GAS, Sources, allocate_fields, allocate_grid, allocate_pending,
                         allocate_sites, allocate_sorted, grow_fields)
 from .readouts import ReadOuts
-from .solids import angular_velocity, far_from, posed_points, rigid_velocities, shape_points
+from .solids import angular_velocity, far_from, lattice_body, posed_points, rigid_velocities
+from .surface_sampling import surface_body
 from .threads import PARALLEL, ThreadChooser
 
 MODELS = {"paper": paper.advance_steps, "physical": physical.advance_steps}
+# how a scene's solids become particles (ModelParameters.solid_sampling)
+SOLID_SAMPLERS = {"lattice": lattice_body, "surface": surface_body}
 # Array capacity may exceed the particle budget by this factor: ghost air is not budgeted.
 GHOST_HEADROOM = 4
 
@@ -74,11 +77,15 @@ class Simulation(ReadOuts):
         self.mass = lattice_mass(p)
         self.bodies = {}
         locals_, slot = [], 0
+        sampler = SOLID_SAMPLERS[p.solid_sampling]
+        placed = np.zeros((0, 3))
         for k, spec in enumerate(self.scene.solids):
-            local = shape_points(spec.shape, spec.size, p.particle_spacing_m, spec.hollow)
+            local = sampler(spec, p.particle_spacing_m, placed)
             self.bodies[spec.name] = Body(k, spec, local, slot)
             locals_.append(local)
             slot += len(local)
+            placed = np.concatenate([placed, posed_points(local, spec.position,
+                                                          spec.orientation_xyzw)])
         self.n_solid = slot
         self.solid_local = np.concatenate(locals_) if locals_ else np.zeros((0, 3))
         self.solid_body = np.concatenate(
@@ -147,7 +154,8 @@ class Simulation(ReadOuts):
                 temperature[b.index] = b.spec.temperature_k
                 self._site_local[b.index] = emission_sites(
                     b.local, p.particle_spacing_m, solids_world,
-                    lambda pts, b=b: posed_points(pts, b.position, b.orientation))
+                    lambda pts, b=b: posed_points(pts, b.position, b.orientation),
+                    b.spec.shape, b.spec.size)
         n_sites = sum(len(v) for v in self._site_local.values())
         site_source = np.concatenate(
             [np.full(len(v), k, np.int32) for k, v in self._site_local.items()]

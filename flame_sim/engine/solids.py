@@ -71,6 +71,12 @@ def shape_points(shape: str, size, spacing: float, hollow: bool = True) -> np.nd
     return np.ascontiguousarray(pts)
 
 
+def lattice_body(spec, spacing: float, earlier_world: np.ndarray) -> np.ndarray:
+    """A scene solid's particles (its own frame) by shape_points: the paper model's sampling,
+    which leaves touching bodies as they are (`earlier_world` is not read)."""
+    return shape_points(spec.shape, spec.size, spacing, spec.hollow)
+
+
 def posed_points(local: np.ndarray, position, orientation_xyzw) -> np.ndarray:
     """World positions of a rigid set: R(q) local + position."""
     rot = quaternion_to_matrix(orientation_xyzw)

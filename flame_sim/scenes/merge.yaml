@@ -15,14 +15,14 @@ solids:
     position: [-0.003, 0.0, 0.003]
     temperature_k: 1500.0
     fuel: 1.0
-    heat_release_w: 60.0      # physical model: the fuel it releases, as heat
+    heat_release_w: 72.0      # physical model: a candle's 0.1 g/min of paraffin, as heat
   - name: wick_right
     shape: cylinder
     size: [0.003, 0.006]
     position: [0.003, 0.0, 0.003]
     temperature_k: 1500.0
     fuel: 1.0
-    heat_release_w: 60.0      # physical model: the fuel it releases, as heat
+    heat_release_w: 72.0      # physical model: a candle's 0.1 g/min of paraffin, as heat
   - name: wax
     shape: box
     size: [0.040, 0.020, 0.006]

@@ -14,7 +14,8 @@ solids:
     position: [0.0, 0.0, 0.003]
     temperature_k: 1500.0
     fuel: 1.0
-    heat_release_w: 60.0      # physical model: the fuel it releases, as heat
+    heat_release_w: 72.0      # physical model: the fuel it releases, as heat: 0.1 g/min of
+                              # paraffin at 43 kJ/g (REFERENCE_DATA.md, "Candle")
   - name: wax
     shape: cylinder
     size: [0.010, 0.006]
