@@ -237,7 +237,9 @@ def run(out: Path, quick: bool = False):
         ax[1].plot(d, [x["roper_height_m"] * 100 for x in r], mark[0] + ":", alpha=0.6,
                    label=f"Roper length at {model}'s Q")
         ax[2].plot(d, [x["wall_per_sim_s"] for x in r], mark, label=model)
-    ax[0].axhline(60.0, color="k", ls=":", label="physical set point")
+    set_points = {x["set_point_w"] for x in ladder if x["model"] == "physical"}
+    for w in sorted(set_points):
+        ax[0].axhline(w, color="k", ls=":", label=f"physical set point {w:g} W")
     ax[0].set_ylabel("Q [W]")
     ax[1].set_ylabel("cm")
     ax[2].set_ylabel("wall s per simulated s (1 thread)")
