@@ -91,7 +91,7 @@ class Simulation(ReadOuts):
         self.solid_body = np.concatenate(
             [np.full(len(b.local), b.index, np.int32) for b in self.bodies.values()]
         ) if self.bodies else np.zeros(0, np.int32)
-        gas = self._initial_gas()
+        gas = self._initial_gas(placed)
         n0 = self.n_solid + len(gas)
         if n0 > p.max_particles:
             raise ParameterError(f"max_particles: the scene needs {n0} particles at start "
@@ -101,7 +101,7 @@ class Simulation(ReadOuts):
         self._allocate(capacity)
         f = self.fields
         for b in self.bodies.values():
-            f.x[b.slots] = posed_points(b.local, b.position, b.orientation)
+            f.x[b.slots] = placed[b.slots]  # the set-up poses, posed once in the loop above
             f.T[b.slots] = b.spec.temperature_k
             f.F[b.slots] = b.spec.fuel
             f.solid[b.slots] = b.slots
@@ -182,7 +182,9 @@ class Simulation(ReadOuts):
             self.sources.radius[body.index] = float(
                 np.linalg.norm(self.sources.site_x[rows] - centre, axis=1).max())
 
-    def _initial_gas(self) -> np.ndarray:
+    def _initial_gas(self, solid_x: np.ndarray) -> np.ndarray:
+        """The scene's gas block, less the points within 0.9 d of a solid particle (`solid_x`,
+        the solids' world positions at the set-up poses)."""
         g = self.scene.gas_block
         if g is None:
             return np.zeros((0, 3))
@@ -191,9 +193,7 @@ class Simulation(ReadOuts):
         pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3) + np.asarray(g.center)
         rng = np.random.default_rng(self.seed)
         pts += rng.uniform(-0.01 * d, 0.01 * d, pts.shape)  # breaks the lattice's symmetry only
-        if self.n_solid:  # no gas inside or on top of a solid
-            solid_x = np.concatenate([posed_points(b.local, b.position, b.orientation)
-                                      for b in self.bodies.values()])
+        if len(solid_x):  # no gas inside or on top of a solid
             pts = pts[far_from(pts, solid_x, 0.9 * d)]
         return pts
 
