@@ -191,10 +191,12 @@ def run(out: Path):
     grid = (s, n, g.cell, g.bucket_start, layout)
     lists = (g.nbr, np.zeros(n, g.nbr_len.dtype))  # the scratch count: the engine's stays
     cases = {
-        "engine density pass, no counts": lambda: physical.density_pass(
-            *grid, c, False, f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len),
-        "engine density pass, with counts": lambda: physical.density_pass(
-            *grid, c, True, f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len),
+        "engine density pass, no counts": lambda: physical.density_range(
+            s, 0, *grid[1:], c, False, f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr,
+            g.nbr_len),
+        "engine density pass, with counts": lambda: physical.density_range(
+            s, 0, *grid[1:], c, True, f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr,
+            g.nbr_len),
         "the nine rows' ranges only": lambda: rows_only(*grid),
         "sum over whole rows": lambda: row_sums(*grid, h, c6, rho["whole"], False, False,
                                                 *lists, False),

@@ -1,6 +1,10 @@
 """Side-by-side cost of the engine's step at two commits.
 
     .venv/bin/python bench/step_ab.py --base COMMIT [--rounds 3] [--out bench/results]
+        [--cases merge ...] [--window-s 0.3]
+
+--cases keeps the cases whose names contain one of the words (and writes step_ab_<words>.txt);
+--window-s is the simulated time each flame case is timed over.
 
 The base commit is checked out in a temporary worktree. Each round runs every case in a child
 process of the base, then of the working tree (A B A B, each side with its own numba cache, so
@@ -19,6 +23,7 @@ simulated second takes as well as their cost. Writes <out>/step_ab.txt.
 """
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import sys
@@ -46,8 +51,9 @@ SPIN_UP_S = 0.5
 WINDOW_S = 0.3
 
 
-def child(repo: str, name: str):
+def child(repo: str, name: str, window_s: str):
     """Runs in the checkout `repo` (its flame_sim first on the path): one case, JSON out."""
+    window_s = float(window_s)
     sys.path.insert(0, repo)
     kind, size, _, scene = CASES[name]
     if kind == "dam":
@@ -68,21 +74,21 @@ def child(repo: str, name: str):
         sim.advance(SPIN_UP_S)
         steps0 = sim.steps
         t0 = time.perf_counter()
-        sim.advance(WINDOW_S)
+        sim.advance(window_s)
         wall = time.perf_counter() - t0
         steps = sim.steps - steps0
         out = {"us_per_step": 1e6 * wall / steps, "particles": sim.n,
                "ns_per_particle_step": 1e9 * wall / steps / sim.n,
-               "wall_per_sim_s": wall / WINDOW_S}
+               "wall_per_sim_s": wall / window_s}
     import flame_sim
     out["finite"] = bool(sim.statistics()["finite"])
     out["engine"] = flame_sim.__file__
     print(json.dumps(out))
 
 
-def run_child(repo: Path, name: str, cache: Path) -> dict:
+def run_child(repo: Path, name: str, cache: Path, window_s: float = WINDOW_S) -> dict:
     return side_by_side.run_engine_child(
-        __file__, repo, (name,), cache, FLAME_SIM_THREADS=str(CASES[name][2]),
+        __file__, repo, (name, window_s), cache, FLAME_SIM_THREADS=str(CASES[name][2]),
         FLAME_SIM_THREAD_RULE="fixed",
         NUMBA_THREADING_LAYER=os.environ.get("NUMBA_THREADING_LAYER", "workqueue"))
 
@@ -100,14 +106,27 @@ def per_sim_s_ratios(base: list, head: list) -> list:
 
 
 def main(argv=None) -> int:
-    a = side_by_side.parse_args(__doc__, 2, argv)
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--cases", nargs="+")
+    pre.add_argument("--window-s", type=float, default=WINDOW_S)
+    picked, rest = pre.parse_known_args(argv)
+    a = side_by_side.parse_args(__doc__, 3, rest)
     if a.child:
         child(*a.child)
         return 0
+    cases = {k: v for k, v in CASES.items()
+             if not picked.cases or any(w in k for w in picked.cases)}
+    if not cases:
+        raise SystemExit(f"--cases {picked.cases}: no case matches (cases: {list(CASES)})")
+    name_out = "step_ab" + ("_" + "_".join(picked.cases) if picked.cases else "")
     base, out = a.base, a.out
-    lines = [side_by_side.header("engine step", base)]
-    rounds = side_by_side.interleaved_rounds(base, a.rounds, CASES, run_child)
-    for name in CASES:
+    lines = [side_by_side.header("engine step", base)
+             + f"; threading layer {os.environ.get('NUMBA_THREADING_LAYER', 'workqueue')}, "
+             f"flames timed over {picked.window_s:g} simulated s"]
+    rounds = side_by_side.interleaved_rounds(
+        base, a.rounds, cases,
+        lambda repo, name, cache: run_child(repo, name, cache, picked.window_s))
+    for name in cases:
         b = [r[name]["base"] for r in rounds]
         h = [r[name]["head"] for r in rounds]
         ratios = [cost(x) / cost(y) for x, y in zip(b, h)]
@@ -132,9 +151,11 @@ def main(argv=None) -> int:
     lines.append(f"load average at the end {os.getloadavg()[0]:.2f}")
     text = "\n".join(lines) + "\n"
     print(text)
-    (out / "step_ab.txt").write_text(text)
-    stamp(out, "step_ab", [out / "step_ab.txt"], False,
-          {"base": base, "rounds": a.rounds, "cases": list(CASES)}, scenes=["candle"])
+    (out / f"{name_out}.txt").write_text(text)
+    stamp(out, name_out, [out / f"{name_out}.txt"], False,
+          {"base": base, "rounds": a.rounds, "cases": list(cases),
+           "window_s": picked.window_s}, scenes=sorted({v[3] or "dam break" for v in
+                                                        cases.values()}))
     return 0
 
 

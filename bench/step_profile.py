@@ -8,9 +8,11 @@ inside the one compiled loop, as in the engine, and only the counter reads are a
 20 ns each, 8 a step).
 
     .venv/bin/python bench/step_profile.py [--out bench/results] [--spacing 0.00145]
-        [--seconds 1.0]
+        [--seconds 1.0] [--scene candle]
 
-Output: step_profile.txt (and its meta). Fails with a message naming the line when the
+FLAME_SIM_THREADS=2 profiles the parallel build (the passes on two threads, every step; the
+node's chooser is not in this loop). Output: step_profile.txt, or step_profile_<scene>_<N>t.txt
+for another scene or thread count (and its meta). Fails with a message naming the line when the
 engine's loop no longer has a line this profile times after (the anchors below).
 """
 from __future__ import annotations
@@ -35,6 +37,7 @@ from provenance import stamp  # noqa: E402
 from flame_sim.engine.config import load_scene  # noqa: E402
 from flame_sim.engine.models import physical  # noqa: E402
 from flame_sim.engine.simulation import Simulation  # noqa: E402
+from flame_sim.engine.threads import ENGINE_THREADS  # noqa: E402
 
 # (part, the loop line its timer stops at): each part runs from the previous anchor to this
 # one; the last part (from its start to the iteration's end) is read at the next iteration's top
@@ -42,9 +45,8 @@ PARTS = (
     ("apply the pending resampling",
      "        if counters[C_GHOST_PENDING] != 0 and c[K_GHOSTS] > 0.5:"),
     ("regenerate the ghost air", "        n = counters[C_N]"),
-    ("resampling due, sort and gather", "        rho_max = density_pass("),
-    ("density pass", "        monitor[M_RHO_MAX] = rho_max"),
-    ("dt, force and integration pass", "        room = int(c[K_LIMIT])"),
+    ("resampling due, sort and gather", "        # dt after the density pass"),
+    ("density, dt, force and integration", "        room = int(c[K_LIMIT])"),
     ("fuel vapour emission", "        ledger[L_FUEL_REFUSED] += refused"),
     ("books and maxima", "        if n_now >= capacity:"),
     ("mark deletions, propose additions", None),
@@ -52,8 +54,8 @@ PARTS = (
 
 _HEADER = '''
 from flame_sim.engine.models.physical import *  # noqa
-from flame_sim.engine.models.physical import (density_pass, force_integrate_pass,
-                                              KEEP_FUEL_ABOVE, BLOCK_FRACTION)
+from flame_sim.engine.models.physical import (density_dt_force_pass, KEEP_FUEL_ABOVE,
+                                              BLOCK_FRACTION)
 from flame_sim.engine.layout import *  # noqa
 from flame_sim.engine.step import *  # noqa
 from flame_sim.engine import resampling
@@ -114,9 +116,9 @@ def load_timed():
     return module.advance_timed
 
 
-def profile(spacing: float, seconds: float, warm: float = 0.8):
+def profile(scene: str, spacing: float, seconds: float, warm: float = 0.8):
     advance_timed = load_timed()
-    sim = Simulation(load_scene("candle", {"model": "physical", "particle_spacing_m": spacing}))
+    sim = Simulation(load_scene(scene, {"model": "physical", "particle_spacing_m": spacing}))
     sim.advance(warm)
     args = (sim.fields, sim.sorted, sim.grid, sim.pending, sim.sites, sim.sources, sim.coeffs,
             sim.counters, sim.monitor, sim.ledger)
@@ -139,12 +141,16 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     ap.add_argument("--spacing", type=float, default=0.00145)
     ap.add_argument("--seconds", type=float, default=1.0)
+    ap.add_argument("--scene", default="candle")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    r = profile(a.spacing, a.seconds)
-    lines = [f"physical candle at {a.spacing * 1e3:g} mm, {a.seconds:g} simulated s after 0.8 s, "
-             f"one thread; {r['n']} particles ({r['ghosts']} ghost air) at the end; load "
+    r = profile(a.scene, a.spacing, a.seconds)
+    threads = "one thread" if ENGINE_THREADS == 1 else f"{ENGINE_THREADS} threads every step"
+    name = ("step_profile" if a.scene == "candle" and ENGINE_THREADS == 1
+            else f"step_profile_{a.scene}_{ENGINE_THREADS}t")
+    lines = [f"physical {a.scene} at {a.spacing * 1e3:g} mm, {a.seconds:g} simulated s after "
+             f"0.8 s, {threads}; {r['n']} particles ({r['ghosts']} ghost air) at the end; load "
              f"average {os.getloadavg()[0]:.2f}",
              f"{r['steps']} steps in {r['wall_s']:.3f} s of wall time: "
              f"{1e6 * r['wall_s'] / r['steps']:.0f} us a step"]
@@ -152,9 +158,10 @@ def main(argv=None) -> int:
               for name, us, share in r["parts"]]
     text = "\n".join(lines) + "\n"
     print(text)
-    (out / "step_profile.txt").write_text(text)
-    stamp(out, "step_profile", [out / "step_profile.txt"], False,
-          {"spacing_m": a.spacing, "seconds": a.seconds}, scenes=["candle"])
+    (out / f"{name}.txt").write_text(text)
+    stamp(out, name, [out / f"{name}.txt"], False,
+          {"spacing_m": a.spacing, "seconds": a.seconds, "threads": ENGINE_THREADS},
+          scenes=[a.scene])
     return 0
 
 

@@ -34,6 +34,70 @@ def cloud(seed=3, n=1500, h=0.01):
     return x, v, T, F, Y, solid, h
 
 
+def fused_against_chunks(steps=40, resample=True):
+    """The physical model's one-region pass (density, dt, forces) against its parts called
+    one chunk at a time from here, in the pass's own chunks, with its reductions in chunk
+    order; from one state of the merge (two flames: enough particles for many chunks).
+    Returns ({name: (the pass's, the chunks')} of the fields and returns, chunks)."""
+    import numba
+    from flame_sim.engine.config import load_scene
+    from flame_sim.engine.models import physical
+    from flame_sim.engine.models.paper import (balanced_bounds, pass_chunks, pass_threads,
+                                               reduce_chunks)
+    from flame_sim.engine.simulation import Simulation
+    from flame_sim.engine.step import choose_dt, sort_and_gather
+    from flame_sim.engine.threads import ENGINE_THREADS, PARALLEL
+
+    sim = Simulation(load_scene("merge", {"model": "physical", "particle_spacing_m": 0.002}))
+    sim.advance(1.0, max_steps=steps)
+    if PARALLEL:  # every thread (the chooser of an earlier run may have left one)
+        numba.set_num_threads(ENGINE_THREADS)
+    n, f, c = sim.n, sim.fields, sim.coeffs
+    chunks = pass_chunks(n, pass_threads())
+    h = sim.params.support_radius_m
+    saved = [a.copy() for a in f]
+    monitor0 = sim.monitor.copy()
+    results = []
+    for fused in (True, False):
+        for a, b in zip(f, saved):
+            a[:] = b
+        monitor = monitor0.copy()
+        g, s = sim.grid, sim.sorted
+        layout = sort_and_gather(f, s, g, n, h)
+        grid = (g.cell, g.bucket_start, layout, c)
+        outputs = (f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
+        if fused:
+            out = physical.density_dt_force_pass(s, f, n, *grid, resample, *outputs, monitor,
+                                                 1.0)
+        else:
+            bounds = balanced_bounds(s.solid, n, chunks) if chunks > 1 else np.array([0, n])
+            rho_max = reduce_chunks(np.array([[physical.density_range(
+                s, bounds[k], bounds[k + 1], *grid, resample, *outputs)]
+                for k in range(len(bounds) - 1)]), 1)[0]
+            monitor[physical.M_RHO_MAX] = rho_max
+            dt, code = choose_dt(c, monitor, 1.0)
+            part = np.array([physical.force_integrate_range(
+                s, f, bounds[k], bounds[k + 1], *grid, dt, resample, g.nbr, g.nbr_len)
+                for k in range(len(bounds) - 1)])
+            out = (dt, code, *reduce_chunks(part, 4))
+        results.append(({name: a[:n].copy() for name, a in zip(f._fields, f)},
+                        np.array(out, dtype=float), monitor))
+    (ff, fo, fm), (sf, so, sm) = results
+    pairs = {name: (ff[name], sf[name]) for name in ff}
+    pairs["returns"] = (fo, so)
+    pairs["monitor"] = (fm, sm)
+    return pairs, chunks
+
+
+def test_the_one_region_pass_is_its_parts_bit_for_bit():
+    """Serial build here (the parallel build, over many chunks: in the child of the test
+    below)."""
+    pairs, _ = fused_against_chunks()
+    for name, (got, want) in pairs.items():
+        assert np.array_equal(got, want), name
+    assert np.abs(pairs["acc"][0]).max() > 0 and pairs["returns"][0][0] > 0  # dt, forces
+
+
 def evaluate_all():
     """Both models' passes on the fixed cloud, and a few steps of the candle in both models."""
     from flame_sim.engine.config import load_scene
@@ -93,9 +157,13 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
         assert np.abs(one[f"{model}_dT"]).max() > 0
         assert np.abs(one[f"{model}_normal"]).max() > 0
     assert one["physical_ledger"].any()
+    # the one-region pass on two threads: its parts' state bit for bit, over many chunks
+    fused = json.loads(next(ln for ln in run.stdout.splitlines() if ln.startswith('{"fused')))
+    assert fused["chunks"] > 1 and fused["differ"] == [], fused
     # on the real engine (candle, 1 s) the chooser measured both counts and went back and forth;
     # the steps above ran in its 8-step slices, so slicing left the result unchanged too
-    chooser = json.loads(next(ln for ln in run.stdout.splitlines() if ln.startswith("{")))
+    chooser = json.loads(next(ln for ln in run.stdout.splitlines()
+                              if ln.startswith('{"threads_now')))
     costs = chooser["ns_per_particle_step"]
     assert costs["1"] > 0 and costs["2"] > 0, chooser
     assert chooser["switches"] >= 2, chooser
@@ -109,6 +177,9 @@ if __name__ == "__main__":
     from flame_sim.engine.threads import ENGINE_THREADS, PARALLEL
 
     np.savez(sys.argv[1], **evaluate_all())
+    pairs, chunks = fused_against_chunks()
+    print(json.dumps({"fused": True, "chunks": int(chunks), "differ": [
+        name for name, (got, want) in pairs.items() if not np.array_equal(got, want)]}))
     from flame_sim.engine.config import load_scene
     from flame_sim.engine.simulation import Simulation
     from flame_sim.engine.threads import ThreadChooser

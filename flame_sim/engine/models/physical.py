@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .. import resampling
+from ..atomics import fetch_add_acq_rel, load_acquire, store_release
 from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiabatic,
                           is_flame, laplacian_weight, radiative_cooling, symmetric_pair_volume,
                           wind_relaxation_factor)
@@ -134,31 +135,7 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     return rho_max
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count, nbr, nbr_len):
-    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
-    that the threads claim in turn; returns the max gas density over the chunks."""
-    threads = pass_threads()
-    n_chunks = pass_chunks(n, threads)
-    if n_chunks == 1:
-        return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
-                             flame_nbr, nbr_count, nbr, nbr_len)
-    bounds = balanced_bounds(s.solid, n, n_chunks)
-    part = np.empty((n_chunks, 1))
-    claimed = chunk_counter()
-    for _ in prange(threads):
-        while True:
-            k = claim_chunk(claimed)
-            if k >= n_chunks:
-                break
-            part[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
-                                       layout, c, counts, rho, vol, p, flame_nbr, nbr_count,
-                                       nbr, nbr_len)
-    return reduce_chunks(part, 1)[0]
-
-
-# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# The particles [first, last) of the sorted order: one chunk of density_dt_force_pass. A plain
 # loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals, nbr,
@@ -326,31 +303,72 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
     return math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, burnt_total, radiated
 
 
+@njit(cache=True)
+def _shared_slots():
+    """The fused pass's dt and its limit code, written by one thread, read by all (made by a
+    call, as chunk_counter's counters)."""
+    return np.zeros(2)
+
+
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, nbr, nbr_len,
-                         normals=True):
-    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
-    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
-    order (so the result does not depend on which thread ran which chunk). Same returns."""
+def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                          flame_nbr, nbr_count, nbr, nbr_len, monitor, remaining):
+    """density_range over all n particles, choose_dt, then force_integrate_range over all:
+    in one parallel region on several threads (issue 9: each region costs its threads'
+    wake-up, and on these machines a sleeping thread joins a region 0.1-0.3 ms late,
+    bench/region_wake.py). The particles are cut into pass_chunks balanced chunks that the
+    threads claim in turn; the thread that finishes the last density chunk reduces them,
+    chooses dt (monitor[M_RHO_MAX] set) and signals it; then all claim the force chunks. The
+    per-chunk maxima and ledgers are reduced in chunk order, so the result does not depend on
+    which thread ran which chunk. The density chunks' outputs are plain arrays: numba 0.68
+    drops writes through namedtuple attributes in prange. Returns (dt, limit code, max |a|,
+    the operators' largest diagonals (visc, heat, fuel), released heat / (m c_p), heat from
+    solids / m, fuel burnt / m, radiated heat / (m c_p))."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals,
-                                     nbr, nbr_len)
+        rho_max = density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                                flame_nbr, nbr_count, nbr, nbr_len)
+        monitor[M_RHO_MAX] = rho_max
+        dt, code = choose_dt(c, monitor, remaining)
+        r = force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, counts,
+                                  nbr, nbr_len)
+        return dt, code, r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7]
     bounds = balanced_bounds(s.solid, n, n_chunks)
+    dens = np.empty((n_chunks, 1))
     part = np.empty((n_chunks, 8))
-    claimed = chunk_counter()
+    density_claimed = chunk_counter()
+    density_done = chunk_counter()
+    force_claimed = chunk_counter()
+    dt_ready = chunk_counter()
+    chosen = _shared_slots()
     for _ in prange(threads):
         while True:
-            k = claim_chunk(claimed)
+            k = claim_chunk(density_claimed)
+            if k >= n_chunks:
+                break
+            dens[k, 0] = density_range(s, bounds[k], bounds[k + 1], cell, bucket_start,
+                                       layout, c, counts, rho, vol, p, flame_nbr, nbr_count,
+                                       nbr, nbr_len)
+            if fetch_add_acq_rel(density_done) == n_chunks - 1:  # every density is in
+                monitor[M_RHO_MAX] = reduce_chunks(dens, 1)[0]
+                step_dt, step_code = choose_dt(c, monitor, remaining)
+                chosen[0] = step_dt
+                chosen[1] = step_code
+                store_release(dt_ready, 1)
+        while load_acquire(dt_ready) == 0:
+            pass  # at most the chunks still in flight: their densities are the forces' input
+        dt_here = chosen[0]
+        while True:
+            k = claim_chunk(force_claimed)
             if k >= n_chunks:
                 break
             r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
-                                      layout, c, dt, normals, nbr, nbr_len)
+                                      layout, c, dt_here, counts, nbr, nbr_len)
             for m in range(8):
                 part[k, m] = r[m]
     t = reduce_chunks(part, 4)
-    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7])
+    return chosen[0], int(chosen[1]), t[0], t[1], t[2], t[3], t[4], t[5], t[6], t[7]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -380,14 +398,11 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         due = resampling_due(c, counters, monitor)
         resample = c[K_RESAMPLE] > 0.5 and due
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho, f.vol,
-                               f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
         # dt after the density pass: the acoustic limit sees this step's compression
-        monitor[M_RHO_MAX] = rho_max
-        dt, code = choose_dt(c, monitor, remaining)
-        (amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
-         radiated) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
-                                          g.nbr, g.nbr_len, resample)
+        (dt, code, amax, dvisc, dheat, dfuel, released, heat_solids, burnt,
+         radiated) = density_dt_force_pass(s, f, n, g.cell, g.bucket_start, layout, c,
+                                           resample, f.rho, f.vol, f.p, f.flame_nbr,
+                                           f.nbr_count, g.nbr, g.nbr_len, monitor, remaining)
         room = int(c[K_LIMIT]) - (n - counters[C_GHOSTS])  # the budget counts gas and solids
         n_now, emitted, emitted_heat, refused = emit_fuel_vapour(
             f, n, capacity, room, sources, mass, c[K_SPACING], c[K_TAMB], dt)
