@@ -315,7 +315,7 @@ def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, v
                           flame_nbr, nbr_count, nbr, nbr_len, monitor, remaining):
     """density_range over all n particles, choose_dt, then force_integrate_range over all:
     in one parallel region on several threads (issue 9: each region costs its threads'
-    wake-up, and on these machines a sleeping thread joins a region 0.1-0.3 ms late,
+    wake-up, and on these machines a sleeping thread joins a region 0.06-0.3 ms late,
     bench/region_wake.py). The particles are cut into pass_chunks balanced chunks that the
     threads claim in turn; the thread that finishes the last density chunk reduces them,
     chooses dt (monitor[M_RHO_MAX] set) and signals it; then all claim the force chunks. The
