@@ -303,13 +303,6 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
     return math.sqrt(a2max), dvisc, dheat, dfuel, released, heat_solids, burnt_total, radiated
 
 
-@njit(cache=True)
-def _shared_slots():
-    """The fused pass's dt and its limit code, written by one thread, read by all (made by a
-    call, as chunk_counter's counters)."""
-    return np.zeros(2)
-
-
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, vol, p,
                           flame_nbr, nbr_count, nbr, nbr_len, monitor, remaining):
@@ -341,7 +334,7 @@ def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, v
     density_done = chunk_counter()
     force_claimed = chunk_counter()
     dt_ready = chunk_counter()
-    chosen = _shared_slots()
+    chosen = np.zeros(2)  # dt and its limit code: one thread writes them, all read dt
     for _ in prange(threads):
         while True:
             k = claim_chunk(density_claimed)
