@@ -34,21 +34,24 @@ def cloud(seed=3, n=1500, h=0.01):
     return x, v, T, F, Y, solid, h
 
 
-def fused_against_chunks(steps=40, resample=True):
-    """The physical model's one-region pass (density, dt, forces) against its parts called
-    one chunk at a time from here, in the pass's own chunks, with its reductions in chunk
-    order; from one state of the merge (two flames: enough particles for many chunks).
-    Returns ({name: (the pass's, the chunks')} of the fields and returns, chunks)."""
+def fused_against_chunks(model, steps=40, resample=True):
+    """`model`'s one-region pass (density, dt, forces) against its parts called one chunk at
+    a time from here, in the pass's own chunks, with its reductions in chunk order; from one
+    state of the merge (two flames: enough particles for many chunks). Returns ({name: (the
+    pass's, the chunks')} of the fields and returns, chunks)."""
     import numba
     from flame_sim.engine.config import load_scene
-    from flame_sim.engine.models import physical
+    from flame_sim.engine.models import paper, physical
     from flame_sim.engine.models.paper import (balanced_bounds, pass_chunks, pass_threads,
                                                reduce_chunks)
     from flame_sim.engine.simulation import Simulation
     from flame_sim.engine.step import choose_dt, sort_and_gather
     from flame_sim.engine.threads import ENGINE_THREADS, PARALLEL
 
-    sim = Simulation(load_scene("merge", {"model": "physical", "particle_spacing_m": 0.002}))
+    module = paper if model == "paper" else physical
+    # the paper's force pass takes its normals flag last; its density pass also returns |v|max
+    extra = (resample,) if model == "paper" else ()
+    sim = Simulation(load_scene("merge", {"model": model, "particle_spacing_m": 0.002}))
     sim.advance(1.0, max_steps=steps)
     if PARALLEL:  # every thread (the chooser of an earlier run may have left one)
         numba.set_num_threads(ENGINE_THREADS)
@@ -67,19 +70,19 @@ def fused_against_chunks(steps=40, resample=True):
         grid = (g.cell, g.bucket_start, layout, c)
         outputs = (f.rho, f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
         if fused:
-            out = physical.density_dt_force_pass(s, f, n, *grid, resample, *outputs, monitor,
-                                                 1.0)
+            out = module.density_dt_force_pass(s, f, n, *grid, resample, *outputs, monitor,
+                                               1.0, *extra)
         else:
             bounds = balanced_bounds(s.solid, n, chunks) if chunks > 1 else np.array([0, n])
-            rho_max = reduce_chunks(np.array([[physical.density_range(
-                s, bounds[k], bounds[k + 1], *grid, resample, *outputs)]
-                for k in range(len(bounds) - 1)]), 1)[0]
-            monitor[physical.M_RHO_MAX] = rho_max
+            dens = reduce_chunks(np.array([np.atleast_1d(module.density_range(
+                s, bounds[k], bounds[k + 1], *grid, resample, *outputs))
+                for k in range(len(bounds) - 1)]), 2)
+            monitor[module.M_RHO_MAX] = dens[0]
             dt, code = choose_dt(c, monitor, 1.0)
-            part = np.array([physical.force_integrate_range(
+            part = np.array([module.force_integrate_range(
                 s, f, bounds[k], bounds[k + 1], *grid, dt, resample, g.nbr, g.nbr_len)
                 for k in range(len(bounds) - 1)])
-            out = (dt, code, *reduce_chunks(part, 4))
+            out = (dt, code, *dens[1:], *reduce_chunks(part, 4))
         results.append(({name: a[:n].copy() for name, a in zip(f._fields, f)},
                         np.array(out, dtype=float), monitor))
     (ff, fo, fm), (sf, so, sm) = results
@@ -89,10 +92,11 @@ def fused_against_chunks(steps=40, resample=True):
     return pairs, chunks
 
 
-def test_the_one_region_pass_is_its_parts_bit_for_bit():
+@pytest.mark.parametrize("model", ["paper", "physical"])
+def test_the_one_region_pass_is_its_parts_bit_for_bit(model):
     """Serial build here (the parallel build, over many chunks: in the child of the test
     below)."""
-    pairs, _ = fused_against_chunks()
+    pairs, _ = fused_against_chunks(model)
     for name, (got, want) in pairs.items():
         assert np.array_equal(got, want), name
     assert np.abs(pairs["acc"][0]).max() > 0 and pairs["returns"][0][0] > 0  # dt, forces
@@ -158,8 +162,10 @@ def test_two_threads_equal_one_thread_to_rounding(tmp_path, layer):
         assert np.abs(one[f"{model}_normal"]).max() > 0
     assert one["physical_ledger"].any()
     # the one-region pass on two threads: its parts' state bit for bit, over many chunks
-    fused = json.loads(next(ln for ln in run.stdout.splitlines() if ln.startswith('{"fused')))
-    assert fused["chunks"] > 1 and fused["differ"] == [], fused
+    for model in ("paper", "physical"):
+        fused = json.loads(next(ln for ln in run.stdout.splitlines()
+                                if ln.startswith(f'{{"fused": "{model}"')))
+        assert fused["chunks"] > 1 and fused["differ"] == [], fused
     # on the real engine (candle, 1 s) the chooser measured both counts and went back and forth;
     # the steps above ran in its 8-step slices, so slicing left the result unchanged too
     chooser = json.loads(next(ln for ln in run.stdout.splitlines()
@@ -177,9 +183,10 @@ if __name__ == "__main__":
     from flame_sim.engine.threads import ENGINE_THREADS, PARALLEL
 
     np.savez(sys.argv[1], **evaluate_all())
-    pairs, chunks = fused_against_chunks()
-    print(json.dumps({"fused": True, "chunks": int(chunks), "differ": [
-        name for name, (got, want) in pairs.items() if not np.array_equal(got, want)]}))
+    for model in ("paper", "physical"):
+        pairs, chunks = fused_against_chunks(model)
+        print(json.dumps({"fused": model, "chunks": int(chunks), "differ": [
+            name for name, (got, want) in pairs.items() if not np.array_equal(got, want)]}))
     from flame_sim.engine.config import load_scene
     from flame_sim.engine.simulation import Simulation
     from flame_sim.engine.threads import ThreadChooser

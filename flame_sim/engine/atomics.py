@@ -8,7 +8,7 @@ nothing; they also keep the compiler from moving the region's plain loads and st
 them (a spin loop on a plain load could be hoisted into an endless one).
 """
 from llvmlite import ir
-from numba import types
+from numba import njit, types
 from numba.extending import intrinsic
 
 
@@ -57,3 +57,11 @@ def store_release(typingctx, counter, value):
         builder.store_atomic(v, ptr, "release", 8)
         return context.get_dummy_value()
     return types.void(counter, value), codegen
+
+
+@njit(cache=True)
+def wait_until_set(flag):
+    """Spin until flag[0] != 0 (load_acquire): the writes released before it are seen after.
+    For waits of microseconds inside one parallel region (a futex sleep costs more)."""
+    while load_acquire(flag) == 0:
+        pass

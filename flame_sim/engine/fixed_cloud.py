@@ -42,16 +42,14 @@ def evaluate_passes(x, v, T, F, mass, h, rho0=1.18, stiffness=16.0, mu=0.0, k_h=
     g = allocate_grid(n)
     layout = sort_and_gather(f, s, g, n, h)
     x0, v0, T0, F0, Y0 = (a[:n].copy() for a in (s.x, s.v, s.T, s.F, s.Y))
+    # the model's one pass, at the given dt
+    c[lay.K_DTFIXED] = dt
+    args = (s, f, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol, f.p, f.flame_nbr,
+            f.nbr_count, g.nbr, g.nbr_len, np.zeros(lay.M_COUNT), 10.0 * dt)
     if model == "paper":
-        paper.density_pass(s, n, g.cell, g.bucket_start, layout, c, True, f.rho, f.vol, f.p,
-                           f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
-        paper.force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt, g.nbr,
-                                   g.nbr_len)
-    else:  # the model's one pass, at the given dt
-        c[lay.K_DTFIXED] = dt
-        physical.density_dt_force_pass(s, f, n, g.cell, g.bucket_start, layout, c, True, f.rho,
-                                       f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len,
-                                       np.zeros(lay.M_COUNT), 10.0 * dt)
+        paper.density_dt_force_pass(*args, True)
+    else:
+        physical.density_dt_force_pass(*args)
     return dict(order=g.order[:n].copy(), x=x0, v=v0, T=T0, F=F0, Y=Y0, rho=f.rho[:n].copy(),
                 p=f.p[:n].copy(), acc=f.acc[:n].copy(), normal=f.normal[:n].copy(),
                 dT=(f.T[:n] - T0) / dt, dF=(f.F[:n] - F0) / dt, dY=(f.Y[:n] - Y0) / dt,

@@ -5,9 +5,9 @@ One by default (`flame_sim_node` sets two: ros/command.py), and then the kernels
 without `parallel` and no thread pool starts. FLAME_SIM_THREADS=N (N > 1) compiles the density
 and force passes parallel: their particles are cut into chunks of equal cost that the threads
 claim in turn (engine/models/paper.py, `claim_chunk`), so a thread held up by other load costs
-the pass one chunk, not a fixed half. The paper model runs each pass as its own parallel
-region; the physical model both in one region a step (models/physical.density_dt_force_pass),
-since each region pays for waking its threads.
+the pass one chunk, not a fixed half. Each model runs both passes and the time step between
+them in one parallel region a step (models/*.density_dt_force_pass), since each region pays
+for waking its threads.
 
 Whether N threads beat one depends on the load as much as on the size (issue 9: a robot's graph
 is never idle). Measured on the physical candle at 1.45 mm (3,000 particles with the ghost air,

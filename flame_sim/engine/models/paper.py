@@ -4,9 +4,10 @@ k_buo (T - T_amb), the reaction S = k_rs T F on flame particles, burning solids 
 T and F, the ambient air as a drag toward the wind. Kept as it is (`model: paper`), so every
 chart can compare it with the physical model.
 
-One step = resample if due / sort / density pass / force-and-integrate pass (pseudo-code 1);
-the density pass scans the sorted grid and lists the neighbours it finds, the force pass reads
-that list (neighbors.py).
+One step = resample if due / sort / density pass / force-and-integrate pass (pseudo-code 1),
+the two passes and the time step between them in one parallel region; the density pass scans
+the sorted grid and lists the neighbours it finds, the force pass reads that list
+(neighbors.py).
 """
 import math
 
@@ -16,6 +17,7 @@ from numba import njit, prange, types
 from numba.extending import intrinsic
 
 from .. import resampling
+from ..atomics import fetch_add_acq_rel, store_release, wait_until_set
 from ..combustion import (buoyancy_acceleration, fuel_diffusion_pair, heat_diffusion_pair,
                           is_flame, laplacian_weight, paper_reaction_burnt,
                           wind_relaxation_factor)
@@ -136,6 +138,16 @@ def reduce_chunks(part, n_max):
     return out
 
 
+@njit(cache=True)
+def dt_from_densities(dens, c, monitor, remaining):
+    """A one-region pass's time step, by the thread that finished its last density chunk:
+    the chunks' maxima reduced (column 0 the largest density), then choose_dt. Returns
+    (dt, limit code); the region's body stores them (numba keeps a write to an array the
+    parallel function allocated only when the body makes it)."""
+    monitor[M_RHO_MAX] = reduce_chunks(dens, dens.shape[1])[0]
+    return choose_dt(c, monitor, remaining)
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vol, p,
                   flame_nbr, nbr_count, nbr, nbr_len):
@@ -216,32 +228,8 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     return rho_max, math.sqrt(v2max)
 
 
-@njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def density_pass(s, n, cell, bucket_start, layout, c, counts, rho, vol, p, flame_nbr,
-                 nbr_count, nbr, nbr_len):
-    """density_range over all n particles: on several threads, in pass_chunks balanced chunks
-    that the threads claim in turn; the same returns, maxima over the chunks."""
-    threads = pass_threads()
-    n_chunks = pass_chunks(n, threads)
-    if n_chunks == 1:
-        return density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol, p,
-                             flame_nbr, nbr_count, nbr, nbr_len)
-    bounds = balanced_bounds(s.solid, n, n_chunks)
-    part = np.empty((n_chunks, 2))
-    claimed = chunk_counter()
-    for _ in prange(threads):
-        while True:
-            k = claim_chunk(claimed)
-            if k >= n_chunks:
-                break
-            part[k, 0], part[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
-                                                   bucket_start, layout, c, counts, rho, vol,
-                                                   p, flame_nbr, nbr_count, nbr, nbr_len)
-    t = reduce_chunks(part, 2)
-    return t[0], t[1]
-
-
-# The particles [first, last) of the sorted order: one chunk of force_integrate_pass. A plain
+# The particles [first, last) of the sorted order: one chunk of density_dt_force_pass's
+# forces. A plain
 # loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals, nbr,
@@ -392,30 +380,59 @@ def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, 
 
 
 @njit(parallel=PARALLEL, cache=True, fastmath=FASTMATH, error_model="numpy")
-def force_integrate_pass(s, f, n, cell, bucket_start, layout, c, dt, nbr, nbr_len,
-                         normals=True):
-    """force_integrate_range over all n particles: on several threads, in pass_chunks balanced
-    chunks that the threads claim in turn, the per-chunk maxima and ledgers reduced in chunk
-    order (so the result does not depend on which thread ran which chunk). Same returns."""
+def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, vol, p,
+                          flame_nbr, nbr_count, nbr, nbr_len, monitor, remaining, normals):
+    """density_range over all n particles, choose_dt, then force_integrate_range over all, in
+    one parallel region (issue 9: each region costs its threads' wake-up,
+    bench/region_wake.py), as models/physical.density_dt_force_pass does for its model: the
+    threads claim balanced chunks; the thread that finishes the last density chunk reduces
+    them, chooses dt (monitor[M_RHO_MAX] set) and signals it through an atomic flag; then all
+    claim the force chunks. The per-chunk maxima and ledgers are reduced in chunk order, so
+    the result does not depend on which thread ran which chunk. Returns (dt, limit code, the
+    density pass's max |v|, then force_integrate_range's returns)."""
     threads = pass_threads()
     n_chunks = pass_chunks(n, threads)
     if n_chunks == 1:
-        return force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals,
-                                     nbr, nbr_len)
+        rho_max, vmax = density_range(s, 0, n, cell, bucket_start, layout, c, counts, rho, vol,
+                                      p, flame_nbr, nbr_count, nbr, nbr_len)
+        monitor[M_RHO_MAX] = rho_max
+        dt, code = choose_dt(c, monitor, remaining)
+        r = force_integrate_range(s, f, 0, n, cell, bucket_start, layout, c, dt, normals, nbr,
+                                  nbr_len)
+        return dt, code, vmax, r[0], r[1], r[2], r[3], r[4], r[5], r[6]
     bounds = balanced_bounds(s.solid, n, n_chunks)
+    dens = np.empty((n_chunks, 2))
     part = np.empty((n_chunks, 7))
-    claimed = chunk_counter()
+    density_claimed = chunk_counter()
+    density_done = chunk_counter()
+    force_claimed = chunk_counter()
+    dt_ready = chunk_counter()
+    chosen = np.zeros(2)  # dt and its limit code: one thread writes them, all read dt
     for _ in prange(threads):
         while True:
-            k = claim_chunk(claimed)
+            k = claim_chunk(density_claimed)
+            if k >= n_chunks:
+                break
+            dens[k, 0], dens[k, 1] = density_range(s, bounds[k], bounds[k + 1], cell,
+                                                   bucket_start, layout, c, counts, rho, vol,
+                                                   p, flame_nbr, nbr_count, nbr, nbr_len)
+            if fetch_add_acq_rel(density_done) == n_chunks - 1:  # every density is in
+                chosen[0], chosen[1] = dt_from_densities(dens, c, monitor, remaining)
+                store_release(dt_ready, 1)
+        # at most the chunks still in flight: their densities are the forces' input
+        wait_until_set(dt_ready)
+        dt_here = chosen[0]
+        while True:
+            k = claim_chunk(force_claimed)
             if k >= n_chunks:
                 break
             r = force_integrate_range(s, f, bounds[k], bounds[k + 1], cell, bucket_start,
-                                      layout, c, dt, normals, nbr, nbr_len)
+                                      layout, c, dt_here, normals, nbr, nbr_len)
             for m in range(7):
                 part[k, m] = r[m]
+    vmax = reduce_chunks(dens, 2)[1]
     t = reduce_chunks(part, 4)
-    return (t[0], t[1], t[2], t[3], t[4], t[5], t[6])
+    return chosen[0], int(chosen[1]), vmax, t[0], t[1], t[2], t[3], t[4], t[5], t[6]
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -441,14 +458,12 @@ def advance_steps(f, s, g, pending, sites, sources, c, counters, monitor, ledger
         n = counters[C_N]
         resample = c[K_RESAMPLE] > 0.5 and (counters[C_STEPS] + 1) % int(c[K_INTERVAL]) == 0
         layout = sort_and_gather(f, s, g, n, c[K_H])
-        rho_max, vmax = density_pass(s, n, g.cell, g.bucket_start, layout, c, resample, f.rho,
-                                     f.vol, f.p, f.flame_nbr, f.nbr_count, g.nbr, g.nbr_len)
         # dt after the density pass: the acoustic limit sees this step's compression
-        monitor[M_RHO_MAX] = rho_max
-        dt, code = choose_dt(c, monitor, remaining)
-        (amax, dvisc, dheat, dfuel, released, heat_solids,
-         fuel_solids) = force_integrate_pass(s, f, n, g.cell, g.bucket_start, layout, c, dt,
-                                             g.nbr, g.nbr_len, resample)
+        (dt, code, vmax, amax, dvisc, dheat, dfuel, released, heat_solids,
+         fuel_solids) = density_dt_force_pass(s, f, n, g.cell, g.bucket_start, layout, c,
+                                              resample, f.rho, f.vol, f.p, f.flame_nbr,
+                                              f.nbr_count, g.nbr, g.nbr_len, monitor,
+                                              remaining, resample)
         ledger[L_HEAT_RELEASED] += mass * c[K_CP] * released
         ledger[L_HEAT_FROM_SOLIDS] += mass * c[K_CP] * heat_solids
         ledger[L_FUEL_FROM_SOLIDS] += mass * fuel_solids

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit, prange
 
 from .. import resampling
-from ..atomics import fetch_add_acq_rel, load_acquire, store_release
+from ..atomics import fetch_add_acq_rel, store_release, wait_until_set
 from ..combustion import (archimedes_buoyancy, burning_fuel_burnt, cap_at_adiabatic,
                           is_flame, laplacian_weight, radiative_cooling, symmetric_pair_volume,
                           wind_relaxation_factor)
@@ -48,7 +48,8 @@ from ..step import (apply_pending_resampling, choose_dt, count_resampling_cycle,
                     max_gas_temperature, resampling_due, sort_and_gather)
 from ..threads import PARALLEL
 from .paper import (FASTMATH, MIN_DISTANCE_FRACTION, balanced_bounds, chunk_counter,
-                    claim_chunk, max_speed, pass_chunks, pass_threads, reduce_chunks)
+                    claim_chunk, dt_from_densities, max_speed, pass_chunks, pass_threads,
+                    reduce_chunks)
 
 # Resampling spares gas holding more fuel than this (it still burns where it meets air).
 KEEP_FUEL_ABOVE = 1e-3
@@ -344,13 +345,10 @@ def density_dt_force_pass(s, f, n, cell, bucket_start, layout, c, counts, rho, v
                                        layout, c, counts, rho, vol, p, flame_nbr, nbr_count,
                                        nbr, nbr_len)
             if fetch_add_acq_rel(density_done) == n_chunks - 1:  # every density is in
-                monitor[M_RHO_MAX] = reduce_chunks(dens, 1)[0]
-                step_dt, step_code = choose_dt(c, monitor, remaining)
-                chosen[0] = step_dt
-                chosen[1] = step_code
+                chosen[0], chosen[1] = dt_from_densities(dens, c, monitor, remaining)
                 store_release(dt_ready, 1)
-        while load_acquire(dt_ready) == 0:
-            pass  # at most the chunks still in flight: their densities are the forces' input
+        # at most the chunks still in flight: their densities are the forces' input
+        wait_until_set(dt_ready)
         dt_here = chosen[0]
         while True:
             k = claim_chunk(force_claimed)
