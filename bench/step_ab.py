@@ -11,7 +11,7 @@ process of the base, then of the working tree (A B A B, each side with its own n
 neither build's cache is the other's), and keeps what the child measured:
 - the dam break of bench/peers.py (plain WCSPH, the working tree's scene for both sides) at
   about 2.7k and 10.6k fluid particles: particle-steps per second over a fixed number of
-  steps after a warm-up, on one thread and on two (FLAME_SIM_THREADS);
+  steps after a warm-up, on one thread and on two (FLAME_SIM_THREADS, the thread rule fixed);
 - the candle at the paper's resolution (1.45 mm), paper and physical model, one thread, and
   the merge at 1.5 mm, physical model, two threads (the thread rule fixed, as for the dams):
   microseconds per step and per particle-step over 0.3 s after a 0.5 s spin-up. The two
@@ -40,6 +40,7 @@ from provenance import stamp  # noqa: E402
 # name: (kind, size or spacing, threads, scene)
 CASES = {
     "dam break 2.7k, 1 thread": ("dam", 2744, 1, None),
+    "dam break 2.7k, 2 threads": ("dam", 2744, 2, None),
     "dam break 10.6k, 1 thread": ("dam", 10648, 1, None),
     "dam break 10.6k, 2 threads": ("dam", 10648, 2, None),
     "candle paper 1.45 mm": ("paper", 0.00145, 1, "candle"),
