@@ -3,7 +3,8 @@
     .venv/bin/python bench/step_ab.py --base COMMIT [--rounds 3] [--out bench/results]
         [--cases merge ...] [--window-s 0.3]
 
---cases keeps the cases whose names contain one of the words (and writes step_ab_<words>.txt);
+--cases keeps the cases whose names contain one of the words (and writes step_ab_<words>.txt,
+spaces as dashes);
 --window-s is the simulated time each flame case is timed over.
 
 The base commit is checked out in a temporary worktree. Each round runs every case in a child
@@ -120,6 +121,7 @@ def main(argv=None) -> int:
     if not cases:
         raise SystemExit(f"--cases {picked.cases}: no case matches (cases: {list(CASES)})")
     name_out = "step_ab" + ("_" + "_".join(picked.cases) if picked.cases else "")
+    name_out = name_out.replace(" ", "-")
     base, out = a.base, a.out
     lines = [side_by_side.header("engine step", base)
              + f"; threading layer {os.environ.get('NUMBA_THREADING_LAYER', 'workqueue')}, "
@@ -155,8 +157,7 @@ def main(argv=None) -> int:
     (out / f"{name_out}.txt").write_text(text)
     stamp(out, name_out, [out / f"{name_out}.txt"], False,
           {"base": base, "rounds": a.rounds, "cases": list(cases),
-           "window_s": picked.window_s}, scenes=sorted({v[3] or "dam break" for v in
-                                                        cases.values()}))
+           "window_s": picked.window_s}, scenes=sorted({v[3] for v in cases.values() if v[3]}))
     return 0
 
 
