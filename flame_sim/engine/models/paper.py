@@ -228,9 +228,9 @@ def density_range(s, first, last, cell, bucket_start, layout, c, counts, rho, vo
     return rho_max, math.sqrt(v2max)
 
 
-# The particles [first, last) of the sorted order: one chunk of density_dt_force_pass's
-# forces. A plain
-# loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end on it).
+# The particles [first, last) of the sorted order: one force chunk of density_dt_force_pass.
+# A plain loop, compiled without `parallel` (numba 0.68's parfor analysis recurses without end
+# on it).
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def force_integrate_range(s, f, first, last, cell, bucket_start, layout, c, dt, normals, nbr,
                           nbr_len):
