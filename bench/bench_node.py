@@ -201,6 +201,11 @@ def _median_of(diags, key):
     return float(np.median(values)) if values else float("nan")
 
 
+def _mean_of(diags, key):
+    values = [float(d[key]) for d in diags if key in d]
+    return float(np.mean(values)) if values else 0.0
+
+
 def bench_node(duration, domain, rate_hz=30.0, extra=(), env_extra=None):
     """The node on the candle, publishing at rate_hz (extra: more `-p name:=value`; env_extra:
     more environment, e.g. the engine's threads)."""
@@ -258,6 +263,9 @@ def bench_node(duration, domain, rate_hz=30.0, extra=(), env_extra=None):
                 "ghost_particles": _median_of(last, "ghost_particles"),
                 "two_thread_fraction": float(np.mean([int(d.get("threads", 1)) > 1
                                                       for d in last])) if last else 0.0,
+                # the cameras' frame rates (0 with the sensors off), their /diagnostics means
+                "thermal_rate_hz": _mean_of(last, "thermal_rate_hz"),
+                "colour_rate_hz": _mean_of(last, "colour_rate_hz"),
                 "falling_behind_fraction": float(np.mean(behind)) if behind else float("nan"),
                 "service_rtt_ms_p50": percentile(rtts, 50),
                 "service_rtt_ms_p99": percentile(rtts, 99),

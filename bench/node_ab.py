@@ -15,7 +15,9 @@ the node's default on two threads (OpenMP, the thread chooser measuring), MCAP r
 the cameras on:
 - two threads fixed (FLAME_SIM_THREAD_RULE=fixed: no windows on one thread to measure it);
 - MCAP off;
-- cameras and probes off.
+- cameras and probes off;
+- the renders at nice +5 (`sensors_priority low`) instead of SCHED_IDLE (the default `idle`).
+The cameras' frame rates (thermal and colour, /diagnostics) are reported beside each variant.
 --quick: one round of 4 s, the default and one more variant, on one thread (the smoke test).
 Writes <out>/node_ab.csv and node_ab.txt.
 """
@@ -43,6 +45,8 @@ VARIANTS = (
     ("two threads fixed", {}, {"FLAME_SIM_THREAD_RULE": "fixed"}),
     ("MCAP off", {"mcap_path": "''"}, {}),
     ("cameras and probes off", {"sensors_enabled": "false"}, {}),
+    # the renders at nice +5 instead of SCHED_IDLE (flame_sim/ros/thread_priority.py)
+    ("renders at nice +5 (sensors_priority low)", {"sensors_priority": "low"}, {}),
 )
 
 
@@ -78,6 +82,8 @@ def run(out: Path, rounds=3, duration=20.0, scene="merge", spacing=0.0015, ask=2
                          "achieved_rtf_max": r["achieved_rtf_diagnostics_max"],
                          "rtf_from_stamps": r["achieved_rtf_from_stamps"],
                          "two_thread_fraction": r["two_thread_fraction"],
+                         "thermal_rate_hz": r["thermal_rate_hz"],
+                         "colour_rate_hz": r["colour_rate_hz"],
                          "particles": r["particles"], "ghost_particles": r["ghost_particles"],
                          "load_avg_1min": os.getloadavg()[0]})
             print(rows[-1], flush=True)
@@ -110,9 +116,13 @@ def summary(rows, variants, scene, spacing, ask, duration, start, load0, quick=F
         ratios = [by_round[k][name]["achieved_rtf"] / by_round[k][first]["achieved_rtf"]
                   for k in sorted(by_round) if by_round[k][first]["achieved_rtf"] > 0]
         two = np.mean([by_round[k][name]["two_thread_fraction"] for k in sorted(by_round)])
+        rates = [(by_round[k][name].get("thermal_rate_hz", 0.0),
+                  by_round[k][name].get("colour_rate_hz", 0.0)) for k in sorted(by_round)]
+        cameras = ("; cameras " + " / ".join(f"{t:.1f}+{c:.1f}" for t, c in rates)
+                   + " Hz (thermal+colour)") if any(t or c for t, c in rates) else ""
         lines.append(f"  {name:42s} " + " / ".join(f"{g:.3f}" for g in got)
                      + "  (ratio " + " / ".join(f"{q:.3f}" for q in ratios)
-                     + f"; on two threads in {100 * two:.0f} % of the windows)")
+                     + f"; on two threads in {100 * two:.0f} % of the windows{cameras})")
     return lines
 
 
