@@ -196,13 +196,18 @@ def service_rtt(sub, count):
     return rtts
 
 
+def _values_of(diags, key):
+    return [float(d[key]) for d in diags if key in d]
+
+
 def _median_of(diags, key):
-    values = [float(d[key]) for d in diags if key in d]
+    values = _values_of(diags, key)
     return float(np.median(values)) if values else float("nan")
 
 
 def _mean_of(diags, key):
-    values = [float(d[key]) for d in diags if key in d]
+    """The mean of `key` over the diagnostics that carry it; 0 when none does (cameras off)."""
+    values = _values_of(diags, key)
     return float(np.mean(values)) if values else 0.0
 
 

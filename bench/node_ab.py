@@ -116,8 +116,8 @@ def summary(rows, variants, scene, spacing, ask, duration, start, load0, quick=F
         ratios = [by_round[k][name]["achieved_rtf"] / by_round[k][first]["achieved_rtf"]
                   for k in sorted(by_round) if by_round[k][first]["achieved_rtf"] > 0]
         two = np.mean([by_round[k][name]["two_thread_fraction"] for k in sorted(by_round)])
-        rates = [(by_round[k][name].get("thermal_rate_hz", 0.0),
-                  by_round[k][name].get("colour_rate_hz", 0.0)) for k in sorted(by_round)]
+        rates = [(by_round[k][name]["thermal_rate_hz"], by_round[k][name]["colour_rate_hz"])
+                 for k in sorted(by_round)]
         cameras = ("; cameras " + " / ".join(f"{t:.1f}+{c:.1f}" for t, c in rates)
                    + " Hz (thermal+colour)") if any(t or c for t, c in rates) else ""
         lines.append(f"  {name:42s} " + " / ".join(f"{g:.3f}" for g in got)
